@@ -1,0 +1,37 @@
+# rss6 build. `make run` sets everything up and runs the main job; `make test` sets up and
+# runs the tests. Both are idempotent: with nothing changed they only check timestamps.
+PY ?= python3
+VENV := .venv
+PYTHON := $(VENV)/bin/python
+RSS6 := $(VENV)/bin/rss6
+STAMP := $(VENV)/.installed-stamp
+CC ?= cc
+CFLAGS_C99 := -std=c99 -O2 -Wall -Wextra -Werror=implicit-function-declaration -fPIC
+BUILD := build
+FMU_BUILD := fmus/build
+OUT ?= out
+
+# Each component adds its artefacts to BUILD_TARGETS in its own build.mk.
+BUILD_TARGETS :=
+include $(sort $(wildcard controller/build.mk fmus/*/build.mk))
+
+.PHONY: setup run test clean
+.DEFAULT_GOAL := run
+
+setup: $(STAMP) $(BUILD_TARGETS)
+
+run: setup
+	$(RSS6) workspace --out $(OUT)/workspace
+	$(RSS6) draw --out $(OUT)/robot.png
+	@echo "main job done: plots and JSON in $(OUT)/"
+
+test: setup
+	$(PYTHON) -m pytest -q
+
+$(STAMP): pyproject.toml
+	test -x $(PYTHON) || $(PY) -m venv $(VENV)
+	$(PYTHON) -m pip install -q --disable-pip-version-check -e '.[test]'
+	touch $@
+
+clean:
+	rm -rf $(BUILD) $(FMU_BUILD)

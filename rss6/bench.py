@@ -1,0 +1,39 @@
+"""`rss6 bench TARGET [--json FILE]`: run one benchmark, print its figures, write JSON.
+
+A target module exposes ``measure(args) -> dict`` of figures (numbers and booleans). The
+options are common to all targets; a target is imported only when it runs.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+from pathlib import Path
+
+# target -> (module, what it measures)
+BENCHES: dict[str, tuple[str, str]] = {}
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="target", metavar="TARGET", required=True)
+    for name, (module_name, summary) in BENCHES.items():
+        target_parser = sub.add_parser(name, help=summary, description=summary)
+        target_parser.add_argument("--json", type=Path, metavar="FILE",
+                                   help="also write the figures to FILE as JSON")
+        target_parser.add_argument("--quick", action="store_true",
+                                   help="fewer repetitions (a smoke run, figures less precise)")
+        target_parser.set_defaults(_bench_module=module_name)
+
+
+def run(args: argparse.Namespace) -> int:
+    module = importlib.import_module(args._bench_module)
+    figures = module.measure(args)
+    width = max(len(key) for key in figures)
+    for key, value in figures.items():
+        shown = f"{value:.6g}" if isinstance(value, float) else str(value)
+        print(f"{key:<{width}}  {shown}")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0

@@ -1,0 +1,42 @@
+"""The `rss6` command: one subcommand per job, each implemented in the package that owns it.
+
+A subcommand module exposes ``configure(parser)`` and ``run(args) -> int``; it is imported
+only when its command runs, so ``rss6 --help`` stays instant.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# name -> (module, one line saying what the command produces)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "bench": ("rss6.bench", "benchmarks: print figures and write --json (core, ...)"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="rss6",
+        description="Co-simulation workbench for sensorless full-body compliance of a 6-RSS robot.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, (module_name, summary) in COMMANDS.items():
+        command_parser = sub.add_parser(name, help=summary, description=summary)
+        command_parser.set_defaults(_module=module_name)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    # Parse the command name first, then let its module add its own options.
+    known, _ = parser.parse_known_args(argv[:1] or ["--help"])
+    module = importlib.import_module(known._module)
+    command_parser = parser._subparsers._group_actions[0].choices[known.command]
+    module.configure(command_parser)
+    args = parser.parse_args(argv)
+    return int(module.run(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
