@@ -1,0 +1,91 @@
+/* rss6 controller core: the constant robot model and the per-call workspace.
+ *
+ * Model/data split (after Pinocchio): rss6_model holds constants from the parameter file
+ * (models/robot.toml), filled once and never written by the core; rss6_data is the
+ * workspace and holds results of the last evaluation. Neither allocates; both can live on
+ * the stack or in static storage. Frames, pose and coordinate conventions:
+ * docs/conventions.md. Every length in m, angle in rad, mass in kg, inertia in kg m^2.
+ */
+#ifndef RSS6_MODEL_H
+#define RSS6_MODEL_H
+
+#include <stddef.h>
+#include "rss6/status.h"
+
+#define RSS6_N_LEGS 6
+#define RSS6_N_POSE 6
+#define RSS6_N_Q 24        /* spanning-tree coordinates: 6 platform + 3 per leg */
+#define RSS6_N_LOOP 18     /* loop-closure constraints */
+#define RSS6_Q_LEG(leg, joint) (6 + 3 * (leg) + (joint)) /* joint 0: crank, 1: elbow, 2: tilt */
+
+/* Joint indices reported by rss6_data_failure() for RSS6_ERR_JOINT_LIMIT. */
+#define RSS6_JOINT_CRANK 0          /* theta1, actuated */
+#define RSS6_JOINT_ELBOW 1          /* theta2 */
+#define RSS6_JOINT_TILT 2           /* theta3 */
+#define RSS6_JOINT_PLATFORM_CONE 3  /* platform-side spherical joint cone */
+
+typedef struct rss6_model {
+    /* geometry */
+    double base_points_B[RSS6_N_LEGS][3];        /* b_i in B */
+    double motor_frames_B[RSS6_N_LEGS][3][3];    /* [leg][row][col]: columns x_m, y_m, z_m in B */
+    double platform_anchors_P[RSS6_N_LEGS][3];   /* a_i in P */
+    double crank_length_m;                       /* l1 */
+    double rod_length_m;                         /* l2 */
+    int elbow;                                   /* +1 or -1: sign of sin(theta2) */
+    /* limits */
+    double crank_angle_limits_rad[2];            /* theta1 [low, high] */
+    double elbow_angle_limits_rad[2];            /* theta2 [low, high] */
+    double rod_tilt_limits_rad[2];               /* theta3 [low, high] */
+    double platform_joint_cone_rad;              /* max angle between rod and platform normal */
+    double singularity_cond_max;                 /* max 2-norm condition of scaled G_u */
+    double characteristic_length_m;              /* G_u rotation columns are divided by this */
+    /* inertia */
+    double platform_mass_kg;
+    double platform_com_P_m[3];                  /* COM in P */
+    double platform_inertia_P_kgm2[3][3];        /* about the COM, axes of P */
+    double crank_mass_kg;
+    double crank_com_along_m;                    /* COM from the motor axis along the crank */
+    double crank_inertia_kgm2[3];                /* principal: [along crank, about y_m, third] */
+    double rod_mass_kg;
+    double rod_com_along_m;                      /* COM from the crank-side joint along the rod */
+    double rod_inertia_axial_kgm2;               /* about the rod axis */
+    double rod_inertia_transverse_kgm2;          /* about the COM, normal to the rod */
+    double rotor_inertia_reflected_kgm2;         /* N^2 J_rotor about each motor axis (0: none) */
+    double gravity_B_mps2[3];                    /* gravity acceleration in B */
+} rss6_model;
+
+/* Workspace and results of the last evaluation. Fields are private to the core: read results
+ * through the functions' outputs and rss6_data_failure(). */
+typedef struct rss6_data {
+    double pose[RSS6_N_POSE];               /* last evaluated pose y */
+    double q[RSS6_N_Q];                     /* gamma(y) */
+    double qd[RSS6_N_Q];
+    double qdd[RSS6_N_Q];
+    double G[RSS6_N_Q][RSS6_N_POSE];        /* dgamma/dy */
+    double g[RSS6_N_Q];                     /* dG/dt * yd */
+    double tau_id[RSS6_N_Q];                /* RNEA result */
+    double Gu_lu[RSS6_N_POSE][RSS6_N_POSE]; /* LU factors of G_u (partial pivoting) */
+    int Gu_pivot[RSS6_N_POSE];
+    int Gu_valid;                           /* 1 when Gu_lu belongs to pose[] */
+    double cond;                            /* scaled G_u 2-norm condition at pose[] */
+    int fail_leg;                           /* 0-based leg of the last failure, -1: none */
+    int fail_joint;                         /* RSS6_JOINT_* of the last failure, -1: none */
+    int fk_iterations;                      /* Newton steps of the last forward kinematics */
+} rss6_data;
+
+/* RSS6_OK if every constant is finite and physical (positive lengths and masses, ordered
+ * limits, elbow +-1, orthonormal motor frames, symmetric positive inertia, cond_max >= 1);
+ * RSS6_ERR_BAD_MODEL otherwise. Every core function checks its model with this. */
+rss6_status rss6_model_check(const rss6_model *model);
+
+/* Reset a workspace (no pose evaluated, no failure). */
+void rss6_data_init(rss6_data *data);
+
+/* Leg (0-based) and joint (RSS6_JOINT_*) of the last failure, -1 where not applicable. */
+void rss6_data_failure(const rss6_data *data, int *leg_out, int *joint_out);
+
+/* sizeof, for bindings that allocate the structs themselves. */
+size_t rss6_model_size(void);
+size_t rss6_data_size(void);
+
+#endif
