@@ -1,0 +1,31 @@
+# fmus/common/fmu.mk: the rule every C FMU uses. Include it from your build.mk (guarded, so
+# including it twice is harmless) and instantiate one FMU with
+#
+#   include fmus/common/fmu.mk
+#   $(eval $(call c_fmu,Name,fmus/name,SOURCES,EXTRA_FLAGS,RESOURCES_DIR))
+#
+# Name: the modelIdentifier (gives fmus/build/Name.fmu and its Name.so); fmus/name: the
+# folder with modelDescription.xml and the model's headers; SOURCES: the model's .c files
+# (the adaptor fmus/common/fmi2_cosim.c is added); EXTRA_FLAGS: extra -I/-D/-l flags
+# (optional); RESOURCES_DIR: a folder zipped as resources/ (optional).
+ifndef FMU_COMMON_MK_INCLUDED
+FMU_COMMON_MK_INCLUDED := 1
+FMU_COMMON_DIR := fmus/common
+FMU_COMMON_DEPS := fmus/common/fmi2_cosim.c $(wildcard fmus/common/*.h)
+FMU_PACKAGER := fmus/common/make_fmu.py
+
+define c_fmu
+$(FMU_BUILD)/$(1)/binaries/linux64/$(1).so: $(3) $(FMU_COMMON_DEPS) $(wildcard $(2)/*.h)
+	@mkdir -p $$(@D)
+	$(CC) $(CFLAGS_C99) -shared -fvisibility=default -I$(FMU_COMMON_DIR) -I$(2) $(4) \
+	    -o $$@ $(3) $(FMU_COMMON_DIR)/fmi2_cosim.c -lm
+
+$(FMU_BUILD)/$(1).fmu: $(2)/modelDescription.xml $(FMU_BUILD)/$(1)/binaries/linux64/$(1).so \
+                       $(FMU_PACKAGER) $(if $(5),$(wildcard $(5)/*)) | $(STAMP)
+	$(PYTHON) $(FMU_PACKAGER) --model-description $(2)/modelDescription.xml \
+	    --binary $(FMU_BUILD)/$(1)/binaries/linux64/$(1).so \
+	    $(if $(5),--resources $(5)) --out $$@
+
+BUILD_TARGETS += $(FMU_BUILD)/$(1).fmu
+endef
+endif
