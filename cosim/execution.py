@@ -1,0 +1,382 @@
+"""The execution: slaves, connections, input signals and a recorder under a fixed-step algorithm.
+
+Time is an integer tick count of the base step ``base_step_s``; slave ``k`` steps every
+``step_multiple[k]`` ticks from ``t = n * base_step_s`` by ``step_multiple[k] * base_step_s``, so
+time never drifts. Within one tick the due slaves step in causal order (Gauss–Seidel: a slave's
+inputs are read just before it steps, so it sees outputs its predecessors produced in this tick)
+or all at once (Jacobi: every due slave's inputs are read first, then all step).
+
+Each slave's outputs that anything needs (a connection or the recorder) are read in one group
+after each of its steps into a buffer; connections copy from those buffers. The recorder takes a
+row every ``record_every`` ticks: outputs as they are at ``t_n``, inputs as applied from ``t_n``.
+"""
+from __future__ import annotations
+
+import time as wallclock
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from cosim.errors import SimulationError
+from cosim.slave import Slave, VariableGroup
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``target = factor * source + offset`` from one slave's output to another's input.
+
+    Names are ``component.variable``.
+    """
+
+    source: str
+    target: str
+    factor: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass
+class RunReport:
+    """What a finished run reports besides its results.
+
+    Attributes
+    ----------
+    results : numpy structured array
+        ``time`` (s) and one field per recorded ``component.variable``.
+    ticks : int
+        Base steps taken.
+    wall_time_s : float
+        Wall-clock duration of the stepping loop.
+    step_wall_time_s : dict of str -> float
+        Wall time spent inside each slave's `do_step`.
+    overruns : int
+        Real-time mode: base steps that finished later than the wall clock allowed.
+    max_lateness_s : float
+        Real-time mode: largest lag behind the wall clock.
+    """
+
+    results: np.ndarray
+    ticks: int
+    wall_time_s: float
+    step_wall_time_s: dict[str, float] = field(default_factory=dict)
+    overruns: int = 0
+    max_lateness_s: float = 0.0
+
+
+def split_name(qualified: str) -> tuple[str, str]:
+    """``"plant.pose[1]"`` -> ``("plant", "pose[1]")``."""
+    component, dot, variable = qualified.partition(".")
+    if not dot or not component or not variable:
+        raise ValueError(f"{qualified!r} is not of the form component.variable")
+    return component, variable
+
+
+class _Binding:
+    """A slave with its decimation, input sources and output buffer (internal)."""
+
+    def __init__(self, slave: Slave, step_multiple: int):
+        self.slave = slave
+        self.name = slave.name
+        self.step_multiple = step_multiple
+        self.input_names: list[str] = []
+        self.input_sources: list[tuple] = []  # ("link", binding, index, factor, offset) | ("signal", f)
+        self.output_names: list[str] = []
+        self.input_group: VariableGroup | None = None
+        self.output_group: VariableGroup | None = None
+        self.input_values: list = []
+        self.output_values: list = []
+        self.step_wall_time_s = 0.0
+
+    def output_index(self, variable: str) -> int:
+        if variable not in self.output_names:
+            self.output_names.append(variable)
+        return self.output_names.index(variable)
+
+
+class FixedStepAlgorithm:
+    """Fixed-step stepping rule: which slaves step in a tick, in which order, seeing what.
+
+    Parameters
+    ----------
+    kind : {"gauss-seidel", "jacobi"}
+    order : sequence of str, optional
+        Causal order of the components (default: the order they were added).
+    """
+
+    def __init__(self, kind: str = "gauss-seidel", order: Sequence[str] | None = None):
+        if kind not in ALGORITHMS:
+            raise ValueError(f"unknown algorithm {kind!r}; expected one of {ALGORITHMS}")
+        self.kind = kind
+        self.order = list(order) if order is not None else None
+
+    def arrange(self, bindings: dict[str, _Binding]) -> list[_Binding]:
+        """The bindings in stepping order."""
+        if self.order is None:
+            return list(bindings.values())
+        unknown = [n for n in self.order if n not in bindings]
+        missing = [n for n in bindings if n not in self.order]
+        if unknown or missing:
+            raise ValueError(f"order {self.order} does not list the components "
+                             f"{list(bindings)} exactly once")
+        return [bindings[n] for n in self.order]
+
+    def do_tick(self, tick: int, base_step_s: float, ordered: list[_Binding],
+                step: Callable[[_Binding, float, float], None]) -> None:
+        """Step every slave due at `tick`; `step(binding, t_s, dt_s)` sets inputs and steps."""
+        t_s = tick * base_step_s
+        due = [b for b in ordered if tick % b.step_multiple == 0]
+        if self.kind == "gauss-seidel":
+            for b in due:
+                _apply_inputs(b, t_s)
+                step(b, t_s, b.step_multiple * base_step_s)
+        else:
+            for b in due:
+                _apply_inputs(b, t_s)
+            for b in due:
+                step(b, t_s, b.step_multiple * base_step_s)
+
+
+def _input_values(binding: _Binding, t_s: float) -> list:
+    values = []
+    for source in binding.input_sources:
+        if source[0] == "link":
+            _, src, index, factor, offset = source
+            value = src.output_values[index]
+            values.append(value if factor == 1.0 and offset == 0.0 else factor * value + offset)
+        else:
+            values.append(sum(f(t_s) for f in source[1]))
+    return values
+
+
+def _apply_inputs(binding: _Binding, t_s: float) -> None:
+    if binding.input_group is None:
+        return
+    values = _input_values(binding, t_s)
+    binding.slave.set(binding.input_group, values)
+    binding.input_values = values
+
+
+class Execution:
+    """Owns slaves, connections, input signals and the recorder, and runs them.
+
+    Parameters
+    ----------
+    base_step_s : float
+        Duration of one tick, s; every slave's step is an integer multiple of it.
+
+    Examples
+    --------
+    >>> from cosim.slave import MockSlave
+    >>> ex = Execution(0.001)
+    >>> ex.add_slave(MockSlave("a", outputs={"y": 1.0}), step_multiple=1)
+    >>> ex.add_slave(MockSlave("b", inputs={"u": 0.0}), step_multiple=2)
+    >>> ex.connect("a.y", "b.u")
+    >>> ex.record(["b.u"])
+    >>> report = ex.run(stop_tick=4)
+    >>> report.results["b.u"].tolist()
+    [0.0, 1.0, 1.0, 1.0, 1.0]
+    """
+
+    def __init__(self, base_step_s: float):
+        if not base_step_s > 0.0:
+            raise ValueError(f"base_step_s must be positive, got {base_step_s}")
+        self.base_step_s = float(base_step_s)
+        self._bindings: dict[str, _Binding] = {}
+        self._parameters: dict[str, dict[str, object]] = {}
+        self._drivers: dict[str, str] = {}  # target -> what drives it
+        self._recorded: list[str] = []
+        self._record_every = 1
+
+    # -- building -----------------------------------------------------------------------------
+    def add_slave(self, slave: Slave, step_multiple: int = 1,
+                  parameters: dict[str, object] | None = None) -> None:
+        """Add `slave`, stepping every `step_multiple` ticks, with start `parameters`."""
+        if slave.name in self._bindings:
+            raise ValueError(f"component {slave.name!r} added twice")
+        if int(step_multiple) != step_multiple or step_multiple < 1:
+            raise ValueError(f"{slave.name}: step_multiple must be a positive integer")
+        self._bindings[slave.name] = _Binding(slave, int(step_multiple))
+        self._parameters[slave.name] = dict(parameters or {})
+
+    def slave(self, name: str) -> Slave:
+        """The slave called `name`."""
+        return self._binding(name).slave
+
+    def _binding(self, name: str) -> _Binding:
+        if name not in self._bindings:
+            raise KeyError(f"no component {name!r}; components: {', '.join(self._bindings)}")
+        return self._bindings[name]
+
+    def _variable(self, qualified: str, causalities: tuple[str, ...]):
+        component, variable = split_name(qualified)
+        binding = self._binding(component)
+        info = binding.slave.variables().get(variable)
+        if info is None:
+            raise KeyError(f"{component} has no variable {variable!r}")
+        if info.causality not in causalities:
+            raise ValueError(f"{qualified} has causality {info.causality}, "
+                             f"expected {' or '.join(causalities)}")
+        return binding, variable
+
+    def _drive(self, target: str, source) -> None:
+        binding, variable = self._variable(target, ("input",))
+        if target in self._drivers:
+            raise ValueError(f"{target} is driven twice ({self._drivers[target]} and {source})")
+        self._drivers[target] = str(source)
+        binding.input_names.append(variable)
+        return binding
+
+    def connect(self, source: str, target: str, factor: float = 1.0, offset: float = 0.0) -> None:
+        """Connect output `source` to input `target` (``component.variable``)."""
+        src, src_variable = self._variable(source, ("output",))
+        dst = self._drive(target, source)
+        dst.input_sources.append(("link", src, src.output_index(src_variable),
+                                  float(factor), float(offset)))
+
+    def add_signal(self, target: str, functions: Sequence[Callable[[float], float]]) -> None:
+        """Drive input `target` with the sum of `functions` of time (s), evaluated per step."""
+        dst = self._drive(target, "signal")
+        dst.input_sources.append(("signal", list(functions)))
+
+    def record(self, names: Sequence[str], every_ticks: int = 1) -> None:
+        """Record the `names` (``component.variable``, inputs or outputs) every `every_ticks`."""
+        for qualified in names:
+            binding, variable = self._variable(
+                qualified, ("input", "output", "local", "parameter", "calculatedParameter"))
+            info = binding.slave.variables()[variable]
+            if info.causality == "input" and variable not in binding.input_names:
+                raise ValueError(f"{qualified} is an input that nothing drives; nothing to record")
+            if info.causality != "input":
+                binding.output_index(variable)
+            self._recorded.append(qualified)
+        self._record_every = int(every_ticks)
+
+    # -- running ------------------------------------------------------------------------------
+    def run(self, stop_tick: int, algorithm: FixedStepAlgorithm | None = None,
+            start_time_s: float = 0.0, realtime: bool = False,
+            progress: Callable[[int, int], None] | None = None) -> RunReport:
+        """Set up every slave, step until `stop_tick`, end every slave; return a `RunReport`.
+
+        Raises
+        ------
+        SimulationError
+            A slave failed; it carries the component, tick, time and the rows recorded so far.
+        """
+        algorithm = algorithm or FixedStepAlgorithm()
+        ordered = algorithm.arrange(self._bindings)
+        h = self.base_step_s
+        rows: list[tuple] = []
+        columns = self._record_columns()
+        report = RunReport(results=np.zeros(0), ticks=0, wall_time_s=0.0)
+        tick = 0
+        current = ordered[0] if ordered else None
+
+        def step(binding: _Binding, t_s: float, dt_s: float) -> None:
+            nonlocal current
+            current = binding
+            started = wallclock.perf_counter()
+            binding.slave.do_step(start_time_s + t_s, dt_s)
+            binding.step_wall_time_s += wallclock.perf_counter() - started
+            if binding.output_group is not None:
+                binding.output_values = binding.slave.get(binding.output_group)
+
+        try:
+            for binding in ordered:
+                current = binding
+                binding.slave.setup(start_time_s, start_time_s + stop_tick * h,
+                                    self._parameters[binding.name])
+            for binding in ordered:
+                current = binding
+                self._resolve(binding)
+                binding.slave.start()
+                if binding.output_group is not None:
+                    binding.output_values = binding.slave.get(binding.output_group)
+                if binding.input_group is not None:
+                    binding.input_values = binding.slave.get(binding.input_group)
+            accessors = self._accessors(columns)
+            wall_start = wallclock.perf_counter()
+            progress_every = max(1, stop_tick // 100)
+            while tick < stop_tick:
+                record_now = tick % self._record_every == 0
+                if record_now:
+                    outputs = {b.name: b.output_values for b in ordered}
+                algorithm.do_tick(tick, h, ordered, step)
+                if record_now:
+                    rows.append(self._row(start_time_s + tick * h, accessors, outputs))
+                tick += 1
+                if realtime:
+                    lateness = wallclock.perf_counter() - wall_start - tick * h
+                    if lateness > 0.0:
+                        if lateness > h:
+                            report.overruns += 1
+                        report.max_lateness_s = max(report.max_lateness_s, lateness)
+                    else:
+                        wallclock.sleep(-lateness)
+                if progress is not None and tick % progress_every == 0:
+                    progress(tick, stop_tick)
+            rows.append(self._row(start_time_s + tick * h, accessors,
+                                  {b.name: b.output_values for b in ordered}))
+            report.wall_time_s = wallclock.perf_counter() - wall_start
+        except Exception as error:  # noqa: BLE001 - any failure ends the run, results kept
+            reason = f"{type(error).__name__}: {error}"
+            log = getattr(current.slave, "last_log", None) if current is not None else None
+            if log is not None and log():
+                reason += "\nlast FMU log messages:\n" + log()
+            raise SimulationError(current.name if current else "?", tick,
+                                  start_time_s + tick * h, reason,
+                                  results=self._to_array(columns, rows)) from error
+        finally:
+            for binding in ordered:
+                binding.slave.end()
+        report.results = self._to_array(columns, rows)
+        report.ticks = tick
+        report.step_wall_time_s = {b.name: b.step_wall_time_s for b in ordered}
+        return report
+
+    def _resolve(self, binding: _Binding) -> None:
+        if binding.input_names:
+            binding.input_group = binding.slave.group(binding.input_names)
+            # the group orders by type: put the sources in the same order
+            by_name = dict(zip(binding.input_names, binding.input_sources))
+            binding.input_names = list(binding.input_group.names)
+            binding.input_sources = [by_name[n] for n in binding.input_names]
+        if binding.output_names:
+            binding.output_group = binding.slave.group(binding.output_names)
+            permutation = [binding.output_names.index(n) for n in binding.output_group.names]
+            binding.output_names = list(binding.output_group.names)
+            for other in self._bindings.values():
+                other.input_sources = [
+                    ("link", s[1], permutation.index(s[2]), s[3], s[4])
+                    if s[0] == "link" and s[1] is binding else s for s in other.input_sources]
+
+    def _record_columns(self) -> list[tuple[str, str, str, str]]:
+        columns = []
+        for qualified in self._recorded:
+            component, variable = split_name(qualified)
+            info = self._bindings[component].slave.variables()[variable]
+            columns.append((qualified, component, variable, info.type))
+        return columns
+
+    def _accessors(self, columns) -> list[tuple[bool, str, int]]:
+        """Per recorded column: (is_input, component, index into its value list)."""
+        accessors = []
+        for _, component, variable, _ in columns:
+            binding = self._bindings[component]
+            if variable in binding.input_names:
+                accessors.append((True, component, binding.input_names.index(variable)))
+            else:
+                accessors.append((False, component, binding.output_names.index(variable)))
+        return accessors
+
+    def _row(self, t_s: float, accessors, outputs: dict[str, list]) -> tuple:
+        bindings = self._bindings
+        return (t_s,) + tuple(bindings[c].input_values[i] if is_input else outputs[c][i]
+                              for is_input, c, i in accessors)
+
+    @staticmethod
+    def _to_array(columns, rows: list[tuple]) -> np.ndarray:
+        kinds = {"Real": np.float64, "Integer": np.int64, "Boolean": np.bool_, "String": "U64"}
+        dtype = [("time", np.float64)] + [(q, kinds[t]) for q, _, _, t in columns]
+        return np.array(rows, dtype=dtype)

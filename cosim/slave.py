@@ -1,0 +1,330 @@
+"""Slaves: one co-simulation component each, behind one small interface.
+
+A slave is ``setup / start / do_step(t_s, dt_s) / get / set / end`` (libcosim's life cycle).
+Variables are read and written in *groups* resolved once (`Slave.group`), so a step costs one
+FMI call per variable type, not one per variable. `FmuSlave` wraps fmpy's FMU2Slave;
+`MockSlave` is built from Python callables and lets the algorithm be tested with no FMU.
+"""
+from __future__ import annotations
+
+import collections
+import ctypes
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+VARIABLE_TYPES = ("Real", "Integer", "Boolean", "String")
+
+
+@dataclass(frozen=True)
+class VariableInfo:
+    """What the master needs to know about one variable of a slave.
+
+    Parameters
+    ----------
+    name : str
+        FMI name, e.g. ``position[1]``.
+    type : str
+        ``Real``, ``Integer``, ``Boolean`` or ``String``.
+    causality : str
+        ``input``, ``output``, ``parameter``, ``local``, ...
+    unit : str or None
+        Declared unit (Real only).
+    value_reference : int
+        FMI value reference (mock slaves number their variables).
+    """
+
+    name: str
+    type: str
+    causality: str
+    unit: str | None = None
+    value_reference: int = 0
+
+
+class VariableGroup:
+    """Variables of one slave resolved once, ordered by type (Real, Integer, Boolean, String).
+
+    ``names`` is the order of the value lists that `Slave.get` returns and `Slave.set` takes.
+    """
+
+    def __init__(self, variables: Sequence[VariableInfo]):
+        ordered = sorted(variables, key=lambda v: VARIABLE_TYPES.index(v.type))
+        self.names = tuple(v.name for v in ordered)
+        self.types = tuple(v.type for v in ordered)
+        self.slices: dict[str, slice] = {}
+        self.value_references: dict[str, list[int]] = {}
+        start = 0
+        for kind in VARIABLE_TYPES:
+            refs = [v.value_reference for v in ordered if v.type == kind]
+            if refs:
+                self.slices[kind] = slice(start, start + len(refs))
+                self.value_references[kind] = refs
+                start += len(refs)
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+
+class Slave:
+    """Interface of a co-simulation component (see module docstring)."""
+
+    name: str
+
+    def variables(self) -> dict[str, VariableInfo]:
+        """All variables by name."""
+        raise NotImplementedError
+
+    def group(self, names: Sequence[str]) -> VariableGroup:
+        """Resolve `names` once into a group for `get` and `set`; unknown names raise KeyError."""
+        table = self.variables()
+        missing = [n for n in names if n not in table]
+        if missing:
+            raise KeyError(f"{self.name} has no variable(s) {', '.join(missing)}")
+        return VariableGroup([table[n] for n in names])
+
+    def setup(self, start_time_s: float, stop_time_s: float,
+              parameters: Mapping[str, object]) -> None:
+        """Instantiate and enter initialisation with `parameters` (name -> value) applied."""
+        raise NotImplementedError
+
+    def start(self) -> None:
+        """Leave initialisation; outputs are valid afterwards."""
+        raise NotImplementedError
+
+    def do_step(self, t_s: float, dt_s: float) -> None:
+        """Advance from `t_s` by `dt_s`."""
+        raise NotImplementedError
+
+    def get(self, group: VariableGroup) -> list:
+        """Values of `group`, in ``group.names`` order."""
+        raise NotImplementedError
+
+    def set(self, group: VariableGroup, values: Sequence) -> None:
+        """Write `values` (``group.names`` order) to the slave's variables."""
+        raise NotImplementedError
+
+    def end(self) -> None:
+        """Terminate and release everything; safe to call after a failure."""
+        raise NotImplementedError
+
+
+class MockSlave(Slave):
+    """A slave made of Python callables, for algorithm tests with no FMU.
+
+    Parameters
+    ----------
+    name : str
+        Component name.
+    inputs, outputs : mapping of name -> initial value
+        The type follows the Python type of the initial value (float, int, bool).
+    step : callable(t_s, dt_s, inputs: dict) -> dict, optional
+        Called by `do_step`; returns new output values (a subset is fine).
+    calls : list, optional
+        If given, ``(name, t_s, dt_s)`` is appended on every step (to test ordering).
+    """
+
+    def __init__(self, name: str, inputs: Mapping[str, object] | None = None,
+                 outputs: Mapping[str, object] | None = None,
+                 step: Callable[[float, float, dict], Mapping[str, object]] | None = None,
+                 calls: list | None = None):
+        self.name = name
+        self.values: dict[str, object] = {}
+        self._variables: dict[str, VariableInfo] = {}
+        for causality, table in (("input", inputs or {}), ("output", outputs or {})):
+            for var_name, value in table.items():
+                kind = ("Boolean" if isinstance(value, bool) else
+                        "Integer" if isinstance(value, int) else
+                        "String" if isinstance(value, str) else "Real")
+                self._variables[var_name] = VariableInfo(var_name, kind, causality, None,
+                                                         len(self._variables))
+                self.values[var_name] = value
+        self._step = step
+        self.calls = calls
+        self.parameters: dict[str, object] = {}
+        self.ended = False
+
+    def variables(self) -> dict[str, VariableInfo]:
+        return self._variables
+
+    def setup(self, start_time_s, stop_time_s, parameters):
+        self.parameters = dict(parameters)
+
+    def start(self):
+        pass
+
+    def do_step(self, t_s, dt_s):
+        if self.calls is not None:
+            self.calls.append((self.name, t_s, dt_s))
+        if self._step is not None:
+            inputs = {n: self.values[n] for n, v in self._variables.items()
+                      if v.causality == "input"}
+            self.values.update(self._step(t_s, dt_s, inputs))
+
+    def get(self, group):
+        return [self.values[n] for n in group.names]
+
+    def set(self, group, values):
+        self.values.update(zip(group.names, values))
+
+    def end(self):
+        self.ended = True
+
+
+_CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
+
+
+class FmuSlave(Slave):
+    """An FMI 2.0 co-simulation FMU driven through fmpy's FMU2Slave.
+
+    Parameters
+    ----------
+    name : str
+        Instance name (the component's name in the system).
+    fmu_path : Path
+        The `.fmu` file.
+    log_lines : int
+        How many of the FMU's last log messages to keep for error reports.
+    """
+
+    def __init__(self, name: str, fmu_path: Path, log_lines: int = 20):
+        from fmpy import extract, read_model_description
+
+        self.name = name
+        self.fmu_path = Path(fmu_path)
+        self.model_description = read_model_description(str(self.fmu_path), validate=False)
+        if self.model_description.coSimulation is None:
+            raise ValueError(f"{self.fmu_path} does not support co-simulation")
+        self._variables = {
+            v.name: VariableInfo(v.name, "Integer" if v.type == "Enumeration" else v.type,
+                                 v.causality, v.unit if v.unit is not None else
+                                 (v.declaredType.unit if v.declaredType is not None else None),
+                                 v.valueReference)
+            for v in self.model_description.modelVariables}
+        self.log: collections.deque[str] = collections.deque(maxlen=log_lines)
+        self._extract = extract
+        self._unzip_dir: str | None = None
+        self._fmu = None
+        self._buffers: dict[int, dict[str, tuple]] = {}
+
+    def variables(self):
+        return self._variables
+
+    # -- life cycle ---------------------------------------------------------------------------
+    def setup(self, start_time_s, stop_time_s, parameters):
+        from fmpy.fmi2 import FMU2Slave
+
+        self._unzip_dir = self._extract(str(self.fmu_path))
+        self._fmu = FMU2Slave(guid=self.model_description.guid, unzipDirectory=self._unzip_dir,
+                              modelIdentifier=self.model_description.coSimulation.modelIdentifier,
+                              instanceName=self.name)
+        self._callbacks = self._make_callbacks()
+        self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self._fmu.setupExperiment(startTime=start_time_s, stopTime=stop_time_s)
+        if parameters:
+            self.set(self.group(list(parameters)), list(parameters.values()))
+        self._fmu.enterInitializationMode()
+
+    def start(self):
+        self._fmu.exitInitializationMode()
+
+    def do_step(self, t_s, dt_s):
+        self._fmu.fmi2DoStep(self._fmu.component, t_s, dt_s, 1)
+
+    def end(self):
+        fmu, self._fmu = self._fmu, None
+        if fmu is not None:
+            for call in (fmu.terminate, fmu.freeInstance):
+                try:
+                    call()
+                except Exception:  # noqa: BLE001 - an FMU that already failed may refuse both
+                    pass
+        if self._unzip_dir is not None:
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            self._unzip_dir = None
+
+    # -- values -------------------------------------------------------------------------------
+    def _arrays(self, group: VariableGroup) -> dict[str, tuple]:
+        """ctypes value-reference and value arrays of `group`, built once per group."""
+        arrays = self._buffers.get(id(group))
+        if arrays is None:
+            arrays = {}
+            for kind, refs in group.value_references.items():
+                if kind == "String":
+                    continue
+                arrays[kind] = ((ctypes.c_uint * len(refs))(*refs), len(refs),
+                                (_CTYPE[kind] * len(refs))())
+            self._buffers[id(group)] = arrays
+            group._keepalive = getattr(group, "_keepalive", ()) + (arrays,)
+        return arrays
+
+    def get(self, group):
+        fmu = self._fmu
+        arrays = self._arrays(group)
+        values: list = []
+        if "Real" in arrays:
+            refs, n, buffer = arrays["Real"]
+            fmu.fmi2GetReal(fmu.component, refs, n, buffer)
+            values.extend(buffer)
+        if "Integer" in arrays:
+            refs, n, buffer = arrays["Integer"]
+            fmu.fmi2GetInteger(fmu.component, refs, n, buffer)
+            values.extend(buffer)
+        if "Boolean" in arrays:
+            refs, n, buffer = arrays["Boolean"]
+            fmu.fmi2GetBoolean(fmu.component, refs, n, buffer)
+            values.extend(bool(b) for b in buffer)
+        if "String" in group.value_references:
+            values.extend(s.decode("utf-8") if isinstance(s, bytes) else s
+                          for s in fmu.getString(group.value_references["String"]))
+        return values
+
+    def set(self, group, values):
+        fmu = self._fmu
+        arrays = self._arrays(group)
+        if "Real" in arrays:
+            refs, n, buffer = arrays["Real"]
+            buffer[:] = [float(v) for v in values[group.slices["Real"]]]
+            fmu.fmi2SetReal(fmu.component, refs, n, buffer)
+        if "Integer" in arrays:
+            refs, n, buffer = arrays["Integer"]
+            buffer[:] = [int(round(float(v))) for v in values[group.slices["Integer"]]]
+            fmu.fmi2SetInteger(fmu.component, refs, n, buffer)
+        if "Boolean" in arrays:
+            refs, n, buffer = arrays["Boolean"]
+            buffer[:] = [1 if _truthy(v) else 0 for v in values[group.slices["Boolean"]]]
+            fmu.fmi2SetBoolean(fmu.component, refs, n, buffer)
+        if "String" in group.value_references:
+            fmu.setString(group.value_references["String"],
+                          [str(v) for v in values[group.slices["String"]]])
+
+    # -- logging ------------------------------------------------------------------------------
+    def _make_callbacks(self):
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+        def logger(component_environment, instance_name, status, category, message):
+            text = message.decode("utf-8", "replace") if message else ""
+            self.log.append(f"[{category.decode('utf-8', 'replace') if category else ''}] {text}")
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(callbacks))
+        except Exception:  # noqa: BLE001 - without the proxy, messages arrive unformatted
+            pass
+        return callbacks
+
+    def last_log(self) -> str:
+        """The FMU's last log messages, one per line (for error reports)."""
+        return "\n".join(self.log)
+
+
+def _truthy(value) -> bool:
+    if isinstance(value, str):
+        return value.strip().lower() in ("1", "true", "yes", "on")
+    return bool(value)
