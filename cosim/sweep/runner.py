@@ -1,0 +1,97 @@
+"""A whole study: design, resume, execute (in process or on Dask), journal, table, plots."""
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any, Mapping
+
+from models.params import load_robot
+
+from .design import design_runs, run_sets
+from .engine import (JOURNAL_NAME, STATUS_OK, Execution, FmuShipment, Progress,
+                     RunFunction, execute_in_process, execute_on_client, pending_runs,
+                     read_journal, run_scenario)
+from .study import Study
+from .table import TABLE_NAME, write_table
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """What a study run left behind.
+
+    Attributes
+    ----------
+    table : Path
+        The results CSV.
+    records : list of dict
+        Every run's record, in design order (typed values, as in the journal).
+    executed : int
+        Runs executed now (the rest came from an earlier, resumed session).
+    wall_s : float
+        Wall time of the execution phase, s.
+    """
+
+    table: Path
+    records: list[dict]
+    executed: int
+    wall_s: float
+
+    @property
+    def failed(self) -> list[dict]:
+        return [record for record in self.records if record["status"] != STATUS_OK]
+
+
+def run_study(study: Study, out_dir: Path, client: Any = None,
+              run_one: RunFunction = run_scenario, fmus: Mapping[str, Path] | None = None,
+              progress: IO[str] | None = None) -> StudyResult:
+    """Run every run of a study that has no result yet and write the results table.
+
+    Parameters
+    ----------
+    study : Study
+    out_dir : Path
+        Holds the journal ``runs.jsonl`` and the table ``results.csv``; reusing it resumes.
+    client : distributed.Client, optional
+        Run on this Dask cluster; without it, run in this process one after the other.
+    run_one : callable
+        ``run_one(scenario, sets, swaps) -> summary``, a module-level function.
+    fmus : mapping, optional
+        Component -> FMU file to ship to each worker once; the run function gets the worker's
+        local copies as ``swaps``.
+    progress : text stream, optional
+        Where to show progress (nothing is shown without it).
+
+    Returns
+    -------
+    StudyResult
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    journal_path = out_dir / JOURNAL_NAME
+    runs = design_runs(study)
+    journal = read_journal(journal_path)
+    todo = pending_runs(runs, journal)
+    nominal = load_robot().values
+    sets = [run_sets(study, run, nominal) for run in todo]
+    execution = Execution(scenario=study.scenario, figures=study.figures, run_one=run_one)
+    if client is not None and fmus:
+        client.register_plugin(FmuShipment(fmus), name=FmuShipment.name)
+    records = (execute_in_process(execution, todo, sets) if client is None
+               else execute_on_client(execution, todo, sets, client, study.name))
+    shown = Progress(len(todo), study.name, progress) if progress is not None else None
+    start_s = time.perf_counter()
+    try:
+        with journal_path.open("a") as journal_file:
+            for record in records:
+                journal_file.write(json.dumps(record) + "\n")
+                journal_file.flush()
+                journal[record["run_id"]] = record
+                if shown is not None:
+                    shown.update(record)
+    finally:
+        wall_s = time.perf_counter() - start_s
+        current = [journal[run.run_id] for run in runs if run.run_id in journal
+                   and journal[run.run_id]["fingerprint"] == run.fingerprint]
+        table = write_table(out_dir / TABLE_NAME, study, current)
+    return StudyResult(table=table, records=current, executed=len(todo), wall_s=wall_s)
