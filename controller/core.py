@@ -1,0 +1,366 @@
+"""Python binding of the controller's C core (``build/lib/librss6ctl.so``) through ctypes.
+
+:class:`ControllerCore` fills the C model (``rss6_model``, ``controller/include/rss6/model.h``)
+from a :class:`models.params.RobotParams` (the controller's nominal copy) and exposes the core
+functions on NumPy arrays. Every non-OK status of the core is raised as a subclass of
+:class:`ControllerCoreError` whose message names the pose, leg and joint concerned.
+
+Dimensions: pose y (6) ``[x, y, z, roll, pitch, yaw]`` in m and rad; spanning-tree
+coordinates q (24); G (24, 6); torques in N m (drive torque on the crank); wrenches as the
+generalised force conjugate to ẏ (docs/conventions.md).
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+
+import numpy as np
+
+from models.params import RobotParams
+from rss6.paths import BUILD_DIR
+
+LIBRARY_PATH = BUILD_DIR / "lib" / "librss6ctl.so"
+N_LEGS = 6
+JOINT_NAMES = ("crank angle theta1", "elbow angle theta2", "rod tilt theta3",
+               "platform-joint cone")
+
+
+class ControllerCoreError(RuntimeError):
+    """Base class of every error the controller core reports."""
+
+
+class LibraryNotBuilt(ControllerCoreError):
+    """The shared library is missing: run ``make setup``."""
+
+
+class BadModel(ControllerCoreError):
+    """The robot parameters are not valid for the C model."""
+
+
+class NonFiniteInput(ControllerCoreError):
+    """An input holds NaN or Inf."""
+
+
+class UnreachablePose(ControllerCoreError):
+    """A leg cannot close its loop at the pose."""
+
+
+class JointLimitViolation(ControllerCoreError):
+    """A joint (or a platform-joint cone) is outside its limits at the pose."""
+
+
+class SingularConfiguration(ControllerCoreError):
+    """Scaled G_u (or a leg's Jacobian) is near singular; ``cond`` holds the estimate."""
+
+    def __init__(self, message: str, cond: float = math.inf):
+        super().__init__(message)
+        self.cond = cond
+
+
+class NoConvergence(ControllerCoreError):
+    """Forward kinematics did not converge."""
+
+
+class NoState(ControllerCoreError):
+    """A wrench was estimated before any pose was evaluated."""
+
+
+_STATUS_ERRORS = {1: NonFiniteInput, 2: UnreachablePose, 3: JointLimitViolation,
+                  4: SingularConfiguration, 5: NoConvergence, 6: BadModel, 7: NoState}
+
+_Vec3 = ctypes.c_double * 3
+_Mat3 = (ctypes.c_double * 3) * 3
+
+
+class _Model(ctypes.Structure):
+    """Mirror of ``rss6_model``; its size is checked against ``rss6_model_size()``."""
+
+    _fields_ = [
+        ("base_points_B", _Vec3 * N_LEGS),
+        ("motor_frames_B", _Mat3 * N_LEGS),
+        ("platform_anchors_P", _Vec3 * N_LEGS),
+        ("crank_length_m", ctypes.c_double),
+        ("rod_length_m", ctypes.c_double),
+        ("elbow", ctypes.c_int),
+        ("crank_angle_limits_rad", ctypes.c_double * 2),
+        ("elbow_angle_limits_rad", ctypes.c_double * 2),
+        ("rod_tilt_limits_rad", ctypes.c_double * 2),
+        ("platform_joint_cone_rad", ctypes.c_double),
+        ("singularity_cond_max", ctypes.c_double),
+        ("characteristic_length_m", ctypes.c_double),
+        ("platform_mass_kg", ctypes.c_double),
+        ("platform_com_P_m", _Vec3),
+        ("platform_inertia_P_kgm2", _Mat3),
+        ("crank_mass_kg", ctypes.c_double),
+        ("crank_com_along_m", ctypes.c_double),
+        ("crank_inertia_kgm2", _Vec3),
+        ("rod_mass_kg", ctypes.c_double),
+        ("rod_com_along_m", ctypes.c_double),
+        ("rod_inertia_axial_kgm2", ctypes.c_double),
+        ("rod_inertia_transverse_kgm2", ctypes.c_double),
+        ("rotor_inertia_reflected_kgm2", ctypes.c_double),
+        ("gravity_B_mps2", _Vec3),
+    ]
+
+
+class _ForceMonitorResult(ctypes.Structure):
+    """Mirror of ``rss6_force_monitor_result``."""
+
+    _fields_ = [
+        ("pose", ctypes.c_double * 6),
+        ("pose_rate", ctypes.c_double * 6),
+        ("u", ctypes.c_double * 6),
+        ("tau_diff", ctypes.c_double * 6),
+        ("wrench", ctypes.c_double * 6),
+        ("cond", ctypes.c_double),
+        ("fk_iterations", ctypes.c_int),
+    ]
+
+
+_DOUBLES = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+_SIGNATURES = {
+    "rss6_ik": [_DOUBLES, _DOUBLES],
+    "rss6_loop_jacobian": [_DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES],
+    "rss6_check_pose": [_DOUBLES, ctypes.POINTER(ctypes.c_double)],
+    "rss6_forward_kinematics": [_DOUBLES, _DOUBLES, _DOUBLES],
+    "rss6_rnea": [_DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES],
+    "rss6_expected_torques": [_DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES,
+                              ctypes.POINTER(ctypes.c_double)],
+    "rss6_estimate_wrench": [_DOUBLES, _DOUBLES, _DOUBLES],
+    "rss6_force_monitor": [_DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES,
+                           ctypes.POINTER(_ForceMonitorResult)],
+}
+
+
+def load_library() -> ctypes.CDLL:
+    """Load ``librss6ctl.so`` with every core function's signature declared.
+
+    Raises
+    ------
+    LibraryNotBuilt
+        The library has not been built.
+    """
+    if not LIBRARY_PATH.exists():
+        raise LibraryNotBuilt(f"{LIBRARY_PATH} not found: run `make setup` to build the "
+                              "controller core")
+    lib = ctypes.CDLL(str(LIBRARY_PATH))
+    for name, arguments in _SIGNATURES.items():
+        function = getattr(lib, name)
+        function.argtypes = [ctypes.c_void_p, ctypes.c_void_p, *arguments]
+        function.restype = ctypes.c_int
+    lib.rss6_status_name.argtypes = [ctypes.c_int]
+    lib.rss6_status_name.restype = ctypes.c_char_p
+    lib.rss6_model_check.argtypes = [ctypes.c_void_p]
+    lib.rss6_model_check.restype = ctypes.c_int
+    lib.rss6_data_init.argtypes = [ctypes.c_void_p]
+    lib.rss6_data_init.restype = None
+    lib.rss6_data_failure.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_int),
+                                      ctypes.POINTER(ctypes.c_int)]
+    lib.rss6_data_failure.restype = None
+    for name in ("rss6_model_size", "rss6_data_size"):
+        getattr(lib, name).argtypes = []
+        getattr(lib, name).restype = ctypes.c_size_t
+    if lib.rss6_model_size() != ctypes.sizeof(_Model):
+        raise ControllerCoreError(
+            f"{LIBRARY_PATH}: rss6_model is {lib.rss6_model_size()} bytes in C but "
+            f"{ctypes.sizeof(_Model)} in controller/core.py; rebuild with `make setup`")
+    return lib
+
+
+def model_from_robot(robot: RobotParams, include_rotor_inertia: bool = True) -> _Model:
+    """Fill the C model struct from validated robot parameters (SI, angles in rad).
+
+    Parameters
+    ----------
+    robot : RobotParams
+        The controller's nominal robot.
+    include_rotor_inertia : bool
+        Add the reflected rotor inertia N² J_rotor to each crank joint.
+    """
+    model = _Model()
+    np.ctypeslib.as_array(model.base_points_B)[:] = robot.base_points_B
+    np.ctypeslib.as_array(model.motor_frames_B)[:] = robot.motor_frames_B
+    np.ctypeslib.as_array(model.platform_anchors_P)[:] = robot.platform_anchors_P
+    model.crank_length_m = robot["geometry.crank_length"]
+    model.rod_length_m = robot["geometry.rod_length"]
+    model.elbow = int(robot["geometry.elbow"])
+    for field, key in (("crank_angle_limits_rad", "limits.crank_angle_deg"),
+                       ("elbow_angle_limits_rad", "limits.elbow_angle_deg"),
+                       ("rod_tilt_limits_rad", "limits.rod_tilt_deg")):
+        getattr(model, field)[:] = np.radians(robot.array(key)).tolist()
+    model.platform_joint_cone_rad = math.radians(robot["limits.platform_joint_cone_deg"])
+    model.singularity_cond_max = robot["limits.singularity_cond_max"]
+    model.characteristic_length_m = robot["geometry.characteristic_length"]
+    model.platform_mass_kg = robot["inertia.platform.mass"]
+    model.platform_com_P_m[:] = robot.array("inertia.platform.com").tolist()
+    ixx, iyy, izz, ixy, ixz, iyz = robot["inertia.platform.inertia"]
+    np.ctypeslib.as_array(model.platform_inertia_P_kgm2)[:] = [
+        [ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]
+    model.crank_mass_kg = robot["inertia.crank.mass"]
+    model.crank_com_along_m = robot["inertia.crank.com_along"]
+    model.crank_inertia_kgm2[:] = robot.array("inertia.crank.inertia").tolist()
+    model.rod_mass_kg = robot["inertia.rod.mass"]
+    model.rod_com_along_m = robot["inertia.rod.com_along"]
+    model.rod_inertia_axial_kgm2 = robot["inertia.rod.inertia_axial"]
+    model.rod_inertia_transverse_kgm2 = robot["inertia.rod.inertia_transverse"]
+    model.rotor_inertia_reflected_kgm2 = (
+        robot["motor.rotor_inertia"] * robot["motor.gear_ratio"] ** 2
+        if include_rotor_inertia else 0.0)
+    model.gravity_B_mps2[:] = robot.array("gravity.vector").tolist()
+    return model
+
+
+def _vector(values, size: int, name: str) -> np.ndarray:
+    array = np.ascontiguousarray(values, dtype=np.float64)
+    if array.shape != (size,):
+        raise ValueError(f"{name}: expected shape ({size},), got {array.shape}")
+    return array
+
+
+class ControllerCore:
+    """The controller's C core on one robot model, with its own workspace.
+
+    Parameters
+    ----------
+    robot : RobotParams
+        Nominal robot parameters (``models.params.load_robot()``).
+    include_rotor_inertia : bool, optional
+        Model the reflected rotor inertia at each crank (default True).
+
+    Raises
+    ------
+    LibraryNotBuilt
+        ``build/lib/librss6ctl.so`` is missing.
+    BadModel
+        The parameters are not valid for the C model.
+    """
+
+    def __init__(self, robot: RobotParams, include_rotor_inertia: bool = True):
+        self._lib = load_library()
+        self.robot = robot
+        self._model = model_from_robot(robot, include_rotor_inertia)
+        if self._lib.rss6_model_check(ctypes.byref(self._model)) != 0:
+            raise BadModel(f"robot parameters from {robot.source} are not valid for the C "
+                           "controller model (lengths, masses, limits, inertias, motor frames)")
+        self._data = ctypes.create_string_buffer(self._lib.rss6_data_size())
+        self._lib.rss6_data_init(self._data)
+
+    def _call(self, name: str, *arguments, context: str, cond: float = math.inf) -> None:
+        status = getattr(self._lib, name)(ctypes.byref(self._model), self._data, *arguments)
+        if status == 0:
+            return
+        leg, joint = ctypes.c_int(), ctypes.c_int()
+        self._lib.rss6_data_failure(self._data, ctypes.byref(leg), ctypes.byref(joint))
+        where = ""
+        if leg.value >= 0:
+            where = f", leg {leg.value + 1}"
+            if joint.value >= 0:
+                where += f" ({JOINT_NAMES[joint.value]})"
+        status_name = self._lib.rss6_status_name(status).decode()
+        error = _STATUS_ERRORS.get(status, ControllerCoreError)
+        message = f"{name}: {status_name} at {context}{where}"
+        if error is SingularConfiguration:
+            raise SingularConfiguration(f"{message}, cond(scaled G_u) = {cond:.4g}", cond)
+        raise error(message)
+
+    @staticmethod
+    def _describe(name: str, values: np.ndarray) -> str:
+        return f"{name} " + np.array2string(values, precision=6, separator=", ")
+
+    def ik(self, pose) -> np.ndarray:
+        """Spanning-tree coordinates q = γ(y) (24), joint limits checked."""
+        pose = _vector(pose, 6, "pose")
+        q = np.empty(24)
+        self._call("rss6_ik", pose, q, context=self._describe("pose", pose))
+        return q
+
+    def loop_jacobian(self, pose, pose_rate) -> tuple[np.ndarray, np.ndarray]:
+        """G = ∂γ/∂y (24, 6) and g = Ġ ẏ (24) at the pose."""
+        pose = _vector(pose, 6, "pose")
+        pose_rate = _vector(pose_rate, 6, "pose_rate")
+        G = np.empty((24, 6))
+        g = np.empty(24)
+        self._call("rss6_loop_jacobian", pose, pose_rate, G, g,
+                   context=self._describe("pose", pose))
+        return G, g
+
+    def check_pose(self, pose) -> float:
+        """Condition number of scaled G_u at a feasible pose; raises if infeasible."""
+        pose = _vector(pose, 6, "pose")
+        cond = ctypes.c_double(math.inf)
+        status_context = self._describe("pose", pose)
+        try:
+            self._call("rss6_check_pose", pose, ctypes.byref(cond), context=status_context)
+        except SingularConfiguration as error:
+            raise SingularConfiguration(f"{error}, cond(scaled G_u) = {cond.value:.4g}",
+                                        cond.value) from None
+        return cond.value
+
+    def forward_kinematics(self, crank_angles, pose_guess) -> np.ndarray:
+        """The pose whose crank angles are ``crank_angles`` (6, rad), Newton from the guess."""
+        crank_angles = _vector(crank_angles, 6, "crank_angles")
+        pose_guess = _vector(pose_guess, 6, "pose_guess")
+        pose = np.empty(6)
+        self._call("rss6_forward_kinematics", crank_angles, pose_guess, pose,
+                   context=self._describe("crank angles", crank_angles))
+        return pose
+
+    def rnea(self, q, qd, qdd) -> np.ndarray:
+        """Inverse dynamics on the spanning tree: τ_ID (24) for q, q̇, q̈ (24 each)."""
+        q, qd, qdd = (_vector(v, 24, n) for v, n in ((q, "q"), (qd, "qd"), (qdd, "qdd")))
+        tau = np.empty(24)
+        self._call("rss6_rnea", q, qd, qdd, tau, context=self._describe("q", q))
+        return tau
+
+    def expected_torques(self, pose, pose_rate, pose_acc) -> tuple[np.ndarray, float]:
+        """Drive torques u (6, N m) without external load, and cond of scaled G_u."""
+        pose = _vector(pose, 6, "pose")
+        pose_rate = _vector(pose_rate, 6, "pose_rate")
+        pose_acc = _vector(pose_acc, 6, "pose_acc")
+        u = np.empty(6)
+        cond = ctypes.c_double(math.inf)
+        try:
+            self._call("rss6_expected_torques", pose, pose_rate, pose_acc, u,
+                       ctypes.byref(cond), context=self._describe("pose", pose))
+        except SingularConfiguration as error:
+            raise SingularConfiguration(f"{error}, cond(scaled G_u) = {cond.value:.4g}",
+                                        cond.value) from None
+        return u, cond.value
+
+    def estimate_wrench(self, tau_actual, u, pose=None) -> np.ndarray:
+        """w_e = G_u^T (u − τ_actual) (6), at ``pose`` or else at the last evaluated pose."""
+        tau_actual = _vector(tau_actual, 6, "tau_actual")
+        u = _vector(u, 6, "u")
+        if pose is not None:
+            self.check_pose_reachable(pose)
+        w = np.empty(6)
+        self._call("rss6_estimate_wrench", tau_actual, u, w, context="the last evaluated pose")
+        return w
+
+    def check_pose_reachable(self, pose) -> None:
+        """Evaluate G_u at a reachable pose (joint limits not checked) for estimate_wrench."""
+        pose = _vector(pose, 6, "pose")
+        self._call("rss6_loop_jacobian", pose, np.zeros(6), np.empty((24, 6)), np.empty(24),
+                   context=self._describe("pose", pose))
+
+    def force_monitor(self, crank_angles, crank_rates, pose_acc, tau_actual,
+                      pose_guess) -> dict:
+        """One force-monitor evaluation for a measured state.
+
+        Returns
+        -------
+        dict
+            ``pose``, ``pose_rate``, ``u``, ``tau_diff``, ``wrench`` (arrays of 6), ``cond``
+            (float), ``fk_iterations`` (int).
+        """
+        arrays = [_vector(v, 6, n) for v, n in (
+            (crank_angles, "crank_angles"), (crank_rates, "crank_rates"),
+            (pose_acc, "pose_acc"), (tau_actual, "tau_actual"), (pose_guess, "pose_guess"))]
+        result = _ForceMonitorResult()
+        self._call("rss6_force_monitor", *arrays, ctypes.byref(result),
+                   context=self._describe("crank angles", arrays[0]))
+        figures = {name: np.array(getattr(result, name))
+                   for name in ("pose", "pose_rate", "u", "tau_diff", "wrench")}
+        figures["cond"] = result.cond
+        figures["fk_iterations"] = result.fk_iterations
+        return figures

@@ -1,0 +1,111 @@
+/* rss6 controller core: helpers shared by the core's translation units (not public API). */
+#ifndef RSS6_INTERNAL_H
+#define RSS6_INTERNAL_H
+
+#include "rss6/model.h"
+
+#define RSS6_PI 3.14159265358979323846
+#define RSS6_HALF_PI 1.57079632679489661923
+
+/* 3-vectors */
+static inline void v3_set(double out[3], double x, double y, double z)
+{
+    out[0] = x; out[1] = y; out[2] = z;
+}
+static inline double v3_dot(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+static inline void v3_cross(const double a[3], const double b[3], double out[3])
+{
+    double x = a[1] * b[2] - a[2] * b[1];
+    double y = a[2] * b[0] - a[0] * b[2];
+    double z = a[0] * b[1] - a[1] * b[0];
+    v3_set(out, x, y, z);
+}
+/* out = a + s b */
+static inline void v3_axpy(const double a[3], double s, const double b[3], double out[3])
+{
+    v3_set(out, a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]);
+}
+static inline void v3_scale(double s, const double a[3], double out[3])
+{
+    v3_set(out, s * a[0], s * a[1], s * a[2]);
+}
+/* out = M a (M row-major 3x3) */
+static inline void m3_apply(const double m[3][3], const double a[3], double out[3])
+{
+    double x = v3_dot(m[0], a), y = v3_dot(m[1], a), z = v3_dot(m[2], a);
+    v3_set(out, x, y, z);
+}
+/* out = M^T a */
+static inline void m3_apply_t(const double m[3][3], const double a[3], double out[3])
+{
+    double x = m[0][0] * a[0] + m[1][0] * a[1] + m[2][0] * a[2];
+    double y = m[0][1] * a[0] + m[1][1] * a[1] + m[2][1] * a[2];
+    double z = m[0][2] * a[0] + m[1][2] * a[1] + m[2][2] * a[2];
+    v3_set(out, x, y, z);
+}
+/* out = omega x (omega x r): centripetal part of a point's acceleration */
+static inline void v3_centripetal(const double omega[3], const double r[3], double out[3])
+{
+    double t[3];
+    v3_cross(omega, r, t);
+    v3_cross(omega, t, out);
+}
+
+/* One leg's joint frame at angles theta (B components). Rotations: theta1, theta2 about
+ * axis = -y_m; theta3 about n3 = u x y_m. */
+typedef struct rss6i_leg {
+    double axis[3];   /* -y_m: the crank and elbow joint axis */
+    double y_m[3];
+    double e1[3];     /* crank direction */
+    double n1[3];     /* e1 x y_m: crank-plane normal to e1 (lift direction of the tip) */
+    double u[3];      /* rod's projection direction in the crank plane */
+    double n3[3];     /* u x y_m: the tilt axis */
+    double d[3];      /* rod direction, crank tip to platform */
+    double tip_B[3];  /* crank tip c in B */
+    double s1, c1, s12, c12, s2, s3, c3;
+} rss6i_leg;
+
+/* Angular velocities and accelerations of a leg's bodies and its crank tip acceleration. */
+typedef struct rss6i_leg_motion {
+    double omega_crank[3], alpha_crank[3];  /* crank (and tip) */
+    double omega_rod[3], alpha_rod[3];      /* rod (U-joint outer frame) */
+    double acc_tip[3];                      /* crank tip c */
+} rss6i_leg_motion;
+
+void rss6i_leg_eval(const rss6_model *model, int leg, const double theta[3], rss6i_leg *out);
+void rss6i_leg_motion_eval(const rss6_model *model, const rss6i_leg *geom, const double thetad[3],
+                           const double thetadd[3], rss6i_leg_motion *out);
+
+int rss6i_all_finite(const double *values, int count);
+/* Common entry checks of the public functions: resets the failure record, then
+ * RSS6_ERR_BAD_MODEL or RSS6_ERR_NONFINITE_INPUT (a: na values, b: nb values or NULL). */
+rss6_status rss6i_enter(const rss6_model *model, rss6_data *data, const double *a, int na,
+                        const double *b, int nb);
+void rss6i_set_failure(rss6_data *data, int leg, int joint);
+
+/* Platform orientation R_BP = Rz Ry Rx and the ZYX rate matrix E (omega_B = E rpy_dot). */
+void rss6i_pose_rotation(const double y[6], double R_BP[3][3]);
+void rss6i_rate_matrix(const double y[6], double E[3][3]);
+/* dE/dt rpy_dot for rpy_dot = yd[3:6] (the part of the angular acceleration not from rpy_ddot). */
+void rss6i_rate_matrix_dot_times_rate(const double y[6], const double yd[6], double out[3]);
+
+/* 6x6 linear algebra (row-major, dense). LU with partial pivoting: 0 on success, -1 if a
+ * pivot is exactly zero. */
+int rss6i_lu6(double a[6][6], int pivot[6]);
+void rss6i_lu6_solve(const double lu[6][6], const int pivot[6], const double b[6], double x[6]);
+/* Solve A^T x = b from the LU factors of A. */
+void rss6i_lu6_solve_t(const double lu[6][6], const int pivot[6], const double b[6], double x[6]);
+/* 2-norm condition number by one-sided Jacobi SVD; +Inf if a singular value is zero. */
+double rss6i_cond6(const double a[6][6]);
+
+/* Fill data->q (no joint-limit check), data->pose; UNREACHABLE names the leg and joint. */
+rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double y[6]);
+/* From data->q: G, and when yd is not NULL qd = G yd and g; factorise G_u. */
+rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data, const double yd[6]);
+/* Scaled G_u condition from data->G into data->cond; SINGULAR above singularity_cond_max. */
+rss6_status rss6i_gu_condition(const rss6_model *model, rss6_data *data);
+
+#endif

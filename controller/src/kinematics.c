@@ -1,0 +1,382 @@
+/* rss6 controller core: closed-form IK, loop Jacobian G and g, pose checks, forward
+ * kinematics. Geometry per docs/conventions.md, section Legs. */
+#include <math.h>
+#include "internal.h"
+#include "rss6/kinematics.h"
+
+#define FK_MAX_ITERATIONS 50
+#define FK_TOLERANCE_RAD 1e-12
+#define LEG_SINGULAR_EPS 1e-9
+
+static double wrap_angle(double angle)
+{
+    while (angle > RSS6_PI) {
+        angle -= 2.0 * RSS6_PI;
+    }
+    while (angle <= -RSS6_PI) {
+        angle += 2.0 * RSS6_PI;
+    }
+    return angle;
+}
+
+static void motor_frame_column(const rss6_model *model, int leg, int col, double out[3])
+{
+    v3_set(out, model->motor_frames_B[leg][0][col], model->motor_frames_B[leg][1][col],
+           model->motor_frames_B[leg][2][col]);
+}
+
+void rss6i_leg_eval(const rss6_model *model, int leg, const double theta[3], rss6i_leg *out)
+{
+    double x_m[3], z_m[3];
+    motor_frame_column(model, leg, 0, x_m);
+    motor_frame_column(model, leg, 1, out->y_m);
+    motor_frame_column(model, leg, 2, z_m);
+    v3_scale(-1.0, out->y_m, out->axis);
+    out->s1 = sin(theta[0]);
+    out->c1 = cos(theta[0]);
+    out->s12 = sin(theta[0] + theta[1]);
+    out->c12 = cos(theta[0] + theta[1]);
+    out->s2 = sin(theta[1]);
+    out->s3 = sin(theta[2]);
+    out->c3 = cos(theta[2]);
+    for (int k = 0; k < 3; ++k) {
+        out->e1[k] = out->c1 * x_m[k] + out->s1 * z_m[k];
+        out->n1[k] = -out->s1 * x_m[k] + out->c1 * z_m[k];
+        out->u[k] = out->c12 * x_m[k] + out->s12 * z_m[k];
+        out->n3[k] = -out->s12 * x_m[k] + out->c12 * z_m[k];
+        out->d[k] = out->c3 * out->u[k] + out->s3 * out->y_m[k];
+        out->tip_B[k] = model->base_points_B[leg][k] + model->crank_length_m * out->e1[k];
+    }
+}
+
+void rss6i_leg_motion_eval(const rss6_model *model, const rss6i_leg *geom, const double thetad[3],
+                           const double thetadd[3], rss6i_leg_motion *out)
+{
+    double omega_elbow[3], tilt_rate[3], coriolis[3], crank_B[3], centripetal[3], tangential[3];
+    v3_scale(thetad[0], geom->axis, out->omega_crank);
+    v3_scale(thetadd[0], geom->axis, out->alpha_crank);
+    v3_scale(thetad[0] + thetad[1], geom->axis, omega_elbow);
+    v3_scale(thetad[2], geom->n3, tilt_rate);
+    v3_cross(omega_elbow, tilt_rate, coriolis); /* n3 turns with the elbow body */
+    for (int k = 0; k < 3; ++k) {
+        out->omega_rod[k] = omega_elbow[k] + tilt_rate[k];
+        out->alpha_rod[k] = (thetadd[0] + thetadd[1]) * geom->axis[k] + thetadd[2] * geom->n3[k]
+                            + coriolis[k];
+    }
+    v3_scale(model->crank_length_m, geom->e1, crank_B);
+    v3_cross(out->alpha_crank, crank_B, tangential);
+    v3_centripetal(out->omega_crank, crank_B, centripetal);
+    for (int k = 0; k < 3; ++k) {
+        out->acc_tip[k] = tangential[k] + centripetal[k];
+    }
+}
+
+/* Joint rates of one leg for a rod-end velocity v_B: solves J thetad = v_B with
+ * J = [l1 n1 + l2 c3 n3, l2 c3 n3, l2 (c3 y_m - s3 u)], det J = l1 l2^2 c3^2 sin(theta2). */
+static void leg_solve(const rss6_model *model, int leg, const rss6i_leg *geom, const double v_B[3],
+                      double thetad[3])
+{
+    double v_M[3];
+    m3_apply_t(model->motor_frames_B[leg], v_B, v_M);
+    double l1 = model->crank_length_m, l2 = model->rod_length_m, L = l2 * geom->c3;
+    thetad[2] = v_M[1] / L;
+    double rx = v_M[0] + l2 * geom->s3 * geom->c12 * thetad[2];
+    double rz = v_M[2] + l2 * geom->s3 * geom->s12 * thetad[2];
+    thetad[0] = (geom->c12 * rx + geom->s12 * rz) / (l1 * geom->s2);
+    thetad[1] = (-(l1 * geom->c1 + L * geom->c12) * rx + (-l1 * geom->s1 - L * geom->s12) * rz)
+                / (l1 * L * geom->s2);
+}
+
+/* Closed form (paper, appendix A): theta3 from the out-of-plane component, then the planar
+ * 2R problem in the crank plane with branch elbow = sign(sin theta2). */
+static rss6_status leg_ik(const rss6_model *model, rss6_data *data, int leg, const double p_B[3],
+                          double theta[3])
+{
+    double rel_B[3], v_M[3];
+    v3_axpy(p_B, -1.0, model->base_points_B[leg], rel_B);
+    m3_apply_t(model->motor_frames_B[leg], rel_B, v_M);
+    double l1 = model->crank_length_m, l2 = model->rod_length_m;
+    double s3 = v_M[1] / l2;
+    if (!(fabs(s3) < 1.0)) {
+        rss6i_set_failure(data, leg, RSS6_JOINT_TILT);
+        return RSS6_ERR_UNREACHABLE;
+    }
+    double L = l2 * sqrt(1.0 - s3 * s3);
+    double c2 = (v_M[0] * v_M[0] + v_M[2] * v_M[2] - l1 * l1 - L * L) / (2.0 * l1 * L);
+    if (!(fabs(c2) <= 1.0)) {
+        rss6i_set_failure(data, leg, RSS6_JOINT_ELBOW);
+        return RSS6_ERR_UNREACHABLE;
+    }
+    double s2 = model->elbow * sqrt(1.0 - c2 * c2);
+    theta[0] = wrap_angle(atan2(v_M[2], v_M[0]) - atan2(L * s2, l1 + L * c2));
+    theta[1] = atan2(s2, c2);
+    theta[2] = asin(s3);
+    return RSS6_OK;
+}
+
+rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double y[6])
+{
+    double R[3][3];
+    rss6i_pose_rotation(y, R);
+    data->Gu_valid = 0;
+    for (int i = 0; i < RSS6_N_POSE; ++i) {
+        data->pose[i] = y[i];
+        data->q[i] = y[i];
+    }
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        double anchor_B[3];
+        m3_apply(R, model->platform_anchors_P[leg], anchor_B);
+        for (int k = 0; k < 3; ++k) {
+            anchor_B[k] += y[k];
+        }
+        rss6_status status = leg_ik(model, data, leg, anchor_B, &data->q[RSS6_Q_LEG(leg, 0)]);
+        if (status != RSS6_OK) {
+            return status;
+        }
+    }
+    return RSS6_OK;
+}
+
+static int outside(double value, const double limits[2])
+{
+    return value < limits[0] || value > limits[1];
+}
+
+/* Joint limits and platform-joint cone at data->q; names the first violation. */
+static rss6_status check_limits(const rss6_model *model, rss6_data *data)
+{
+    double R[3][3];
+    rss6i_pose_rotation(data->pose, R);
+    double normal_B[3] = {R[0][2], R[1][2], R[2][2]};
+    double cos_cone = cos(model->platform_joint_cone_rad);
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        const double *theta = &data->q[RSS6_Q_LEG(leg, 0)];
+        int joint = -1;
+        if (outside(theta[0], model->crank_angle_limits_rad)) {
+            joint = RSS6_JOINT_CRANK;
+        } else if (outside(theta[1], model->elbow_angle_limits_rad)) {
+            joint = RSS6_JOINT_ELBOW;
+        } else if (outside(theta[2], model->rod_tilt_limits_rad)) {
+            joint = RSS6_JOINT_TILT;
+        } else {
+            rss6i_leg geom;
+            rss6i_leg_eval(model, leg, theta, &geom);
+            if (v3_dot(geom.d, normal_B) < cos_cone) {
+                joint = RSS6_JOINT_PLATFORM_CONE;
+            }
+        }
+        if (joint >= 0) {
+            rss6i_set_failure(data, leg, joint);
+            return RSS6_ERR_JOINT_LIMIT;
+        }
+    }
+    return RSS6_OK;
+}
+
+rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data, const double yd[6])
+{
+    double R[3][3], E[3][3];
+    rss6i_pose_rotation(data->pose, R);
+    rss6i_rate_matrix(data->pose, E);
+    double omega_B[3] = {0.0, 0.0, 0.0}, omega_dot_B[3] = {0.0, 0.0, 0.0};
+    if (yd != NULL) {
+        m3_apply(E, &yd[3], omega_B);
+        rss6i_rate_matrix_dot_times_rate(data->pose, yd, omega_dot_B);
+    }
+    for (int i = 0; i < RSS6_N_POSE; ++i) {
+        for (int j = 0; j < RSS6_N_POSE; ++j) {
+            data->G[i][j] = i == j ? 1.0 : 0.0;
+        }
+        if (yd != NULL) {
+            data->qd[i] = yd[i];
+            data->g[i] = 0.0;
+        }
+    }
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        const int row = RSS6_Q_LEG(leg, 0);
+        rss6i_leg geom;
+        rss6i_leg_eval(model, leg, &data->q[row], &geom);
+        if (fabs(geom.s2) < LEG_SINGULAR_EPS || fabs(geom.c3) < LEG_SINGULAR_EPS) {
+            rss6i_set_failure(data, leg, fabs(geom.s2) < LEG_SINGULAR_EPS ? RSS6_JOINT_ELBOW
+                                                                         : RSS6_JOINT_TILT);
+            return RSS6_ERR_SINGULAR;
+        }
+        double anchor_B[3];
+        m3_apply(R, model->platform_anchors_P[leg], anchor_B);
+        /* Rod-end velocity per unit yd_j: e_j for translations, E_k x (R a) for rotations. */
+        for (int j = 0; j < RSS6_N_POSE; ++j) {
+            double column[3] = {0.0, 0.0, 0.0}, thetad[3];
+            if (j < 3) {
+                column[j] = 1.0;
+            } else {
+                double axis[3] = {E[0][j - 3], E[1][j - 3], E[2][j - 3]};
+                v3_cross(axis, anchor_B, column);
+            }
+            leg_solve(model, leg, &geom, column, thetad);
+            for (int k = 0; k < 3; ++k) {
+                data->G[row + k][j] = thetad[k];
+            }
+        }
+        if (yd != NULL) {
+            double v_end[3], acc_platform[3], acc_chain[3], residual[3], zero[3] = {0.0, 0.0, 0.0};
+            double rod_B[3], tangential[3], centripetal[3];
+            v3_cross(omega_B, anchor_B, v_end);
+            for (int k = 0; k < 3; ++k) {
+                v_end[k] += yd[k];
+            }
+            leg_solve(model, leg, &geom, v_end, &data->qd[row]);
+            /* g = J^{-1} (rod-end acceleration of the platform at ydd = 0
+             *              - rod-end acceleration of the chain at thetadd = 0). */
+            v3_cross(omega_dot_B, anchor_B, tangential);
+            v3_centripetal(omega_B, anchor_B, centripetal);
+            for (int k = 0; k < 3; ++k) {
+                acc_platform[k] = tangential[k] + centripetal[k];
+            }
+            rss6i_leg_motion motion;
+            rss6i_leg_motion_eval(model, &geom, &data->qd[row], zero, &motion);
+            v3_scale(model->rod_length_m, geom.d, rod_B);
+            v3_cross(motion.alpha_rod, rod_B, tangential);
+            v3_centripetal(motion.omega_rod, rod_B, centripetal);
+            for (int k = 0; k < 3; ++k) {
+                acc_chain[k] = motion.acc_tip[k] + tangential[k] + centripetal[k];
+                residual[k] = acc_platform[k] - acc_chain[k];
+            }
+            leg_solve(model, leg, &geom, residual, &data->g[row]);
+        }
+    }
+    for (int i = 0; i < RSS6_N_POSE; ++i) {
+        for (int j = 0; j < RSS6_N_POSE; ++j) {
+            data->Gu_lu[i][j] = data->G[RSS6_Q_LEG(i, 0)][j];
+        }
+    }
+    data->Gu_valid = rss6i_lu6(data->Gu_lu, data->Gu_pivot) == 0;
+    return RSS6_OK;
+}
+
+rss6_status rss6i_gu_condition(const rss6_model *model, rss6_data *data)
+{
+    double scaled[6][6];
+    for (int i = 0; i < RSS6_N_POSE; ++i) {
+        for (int j = 0; j < RSS6_N_POSE; ++j) {
+            double g = data->G[RSS6_Q_LEG(i, 0)][j];
+            scaled[i][j] = j < 3 ? g : g / model->characteristic_length_m;
+        }
+    }
+    data->cond = rss6i_cond6(scaled);
+    if (!data->Gu_valid || !(data->cond <= model->singularity_cond_max)) {
+        rss6i_set_failure(data, -1, -1);
+        return RSS6_ERR_SINGULAR;
+    }
+    return RSS6_OK;
+}
+
+rss6_status rss6_ik(const rss6_model *model, rss6_data *data, const double y[6], double q_out[24])
+{
+    rss6_status status = rss6i_enter(model, data, y, 6, NULL, 0);
+    if (status == RSS6_OK) {
+        status = rss6i_pose_ik(model, data, y);
+    }
+    if (status != RSS6_OK) {
+        return status;
+    }
+    status = check_limits(model, data);
+    for (int i = 0; i < RSS6_N_Q; ++i) {
+        q_out[i] = data->q[i];
+    }
+    return status;
+}
+
+rss6_status rss6_loop_jacobian(const rss6_model *model, rss6_data *data, const double y[6],
+                               const double yd[6], double G_out[144], double g_out[24])
+{
+    rss6_status status = rss6i_enter(model, data, y, 6, yd, 6);
+    if (status == RSS6_OK) {
+        status = rss6i_pose_ik(model, data, y);
+    }
+    if (status == RSS6_OK) {
+        status = rss6i_jacobian(model, data, yd);
+    }
+    if (status != RSS6_OK) {
+        return status;
+    }
+    for (int i = 0; i < RSS6_N_Q; ++i) {
+        for (int j = 0; G_out != NULL && j < RSS6_N_POSE; ++j) {
+            G_out[RSS6_N_POSE * i + j] = data->G[i][j];
+        }
+        if (g_out != NULL) {
+            g_out[i] = data->g[i];
+        }
+    }
+    return RSS6_OK;
+}
+
+rss6_status rss6_check_pose(const rss6_model *model, rss6_data *data, const double y[6],
+                            double *cond_out)
+{
+    rss6_status status = rss6i_enter(model, data, y, 6, NULL, 0);
+    if (status == RSS6_OK) {
+        status = rss6i_pose_ik(model, data, y);
+    }
+    if (status != RSS6_OK) {
+        return status;
+    }
+    rss6_status limits = check_limits(model, data);
+    int fail_leg = data->fail_leg, fail_joint = data->fail_joint;
+    status = rss6i_jacobian(model, data, NULL);
+    if (status == RSS6_OK) {
+        status = rss6i_gu_condition(model, data);
+        if (cond_out != NULL) {
+            *cond_out = data->cond;
+        }
+    }
+    if (limits != RSS6_OK) { /* the limit violation is the more specific report */
+        rss6i_set_failure(data, fail_leg, fail_joint);
+        return limits;
+    }
+    return status;
+}
+
+rss6_status rss6_forward_kinematics(const rss6_model *model, rss6_data *data,
+                                    const double q_a[6], const double y_guess[6], double y_out[6])
+{
+    rss6_status status = rss6i_enter(model, data, q_a, 6, y_guess, 6);
+    double y[6];
+    for (int i = 0; i < RSS6_N_POSE; ++i) {
+        y[i] = y_guess[i];
+    }
+    data->fk_iterations = 0;
+    while (status == RSS6_OK) {
+        status = rss6i_pose_ik(model, data, y);
+        if (status != RSS6_OK) {
+            break;
+        }
+        double residual[6], largest = 0.0;
+        for (int i = 0; i < RSS6_N_LEGS; ++i) {
+            residual[i] = wrap_angle(q_a[i] - data->q[RSS6_Q_LEG(i, 0)]);
+            largest = fmax(largest, fabs(residual[i]));
+        }
+        status = rss6i_jacobian(model, data, NULL);
+        if (status == RSS6_OK && largest <= FK_TOLERANCE_RAD) {
+            status = rss6i_gu_condition(model, data);
+            for (int i = 0; status == RSS6_OK && i < RSS6_N_POSE; ++i) {
+                y_out[i] = y[i];
+            }
+            return status;
+        }
+        if (status == RSS6_OK && !data->Gu_valid) {
+            status = RSS6_ERR_SINGULAR;
+        }
+        if (status == RSS6_OK && data->fk_iterations == FK_MAX_ITERATIONS) {
+            status = RSS6_ERR_NO_CONVERGENCE;
+        }
+        if (status == RSS6_OK) {
+            double step[6];
+            rss6i_lu6_solve(data->Gu_lu, data->Gu_pivot, residual, step);
+            for (int i = 0; i < RSS6_N_POSE; ++i) {
+                y[i] += step[i];
+            }
+            data->fk_iterations += 1;
+        }
+    }
+    return status;
+}

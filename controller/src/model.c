@@ -1,0 +1,146 @@
+/* rss6 controller core: model validation and workspace reset. */
+#include <math.h>
+#include "internal.h"
+
+int rss6i_all_finite(const double *values, int count)
+{
+    for (int i = 0; i < count; ++i) {
+        if (!isfinite(values[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+void rss6i_set_failure(rss6_data *data, int leg, int joint)
+{
+    data->fail_leg = leg;
+    data->fail_joint = joint;
+}
+
+rss6_status rss6i_enter(const rss6_model *model, rss6_data *data, const double *a, int na,
+                         const double *b, int nb)
+{
+    rss6i_set_failure(data, -1, -1);
+    if (rss6_model_check(model) != RSS6_OK) {
+        return RSS6_ERR_BAD_MODEL;
+    }
+    if (!rss6i_all_finite(a, na) || (b != NULL && !rss6i_all_finite(b, nb))) {
+        return RSS6_ERR_NONFINITE_INPUT;
+    }
+    return RSS6_OK;
+}
+
+static int ordered_limits(const double limits[2])
+{
+    return limits[0] < limits[1];
+}
+
+static int orthonormal_right_handed(const double frame[3][3])
+{
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+            double dot = frame[0][i] * frame[0][j] + frame[1][i] * frame[1][j]
+                         + frame[2][i] * frame[2][j];
+            if (fabs(dot - (i == j ? 1.0 : 0.0)) > 1e-9) {
+                return 0;
+            }
+        }
+    }
+    double det = frame[0][0] * (frame[1][1] * frame[2][2] - frame[1][2] * frame[2][1])
+                 - frame[0][1] * (frame[1][0] * frame[2][2] - frame[1][2] * frame[2][0])
+                 + frame[0][2] * (frame[1][0] * frame[2][1] - frame[1][1] * frame[2][0]);
+    return det > 0.0;
+}
+
+static int physical_inertia(const double inertia[3][3])
+{
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+            if (fabs(inertia[i][j] - inertia[j][i]) > 1e-12 * (1.0 + fabs(inertia[i][j]))) {
+                return 0;
+            }
+        }
+    }
+    /* Positive definite by leading principal minors (Sylvester). */
+    double m1 = inertia[0][0];
+    double m2 = inertia[0][0] * inertia[1][1] - inertia[0][1] * inertia[1][0];
+    double m3 = inertia[0][0] * (inertia[1][1] * inertia[2][2] - inertia[1][2] * inertia[2][1])
+                - inertia[0][1] * (inertia[1][0] * inertia[2][2] - inertia[1][2] * inertia[2][0])
+                + inertia[0][2] * (inertia[1][0] * inertia[2][1] - inertia[1][1] * inertia[2][0]);
+    return m1 > 0.0 && m2 > 0.0 && m3 > 0.0;
+}
+
+rss6_status rss6_model_check(const rss6_model *model)
+{
+    if (model == NULL) {
+        return RSS6_ERR_BAD_MODEL;
+    }
+    const double scalars[] = {
+        model->crank_length_m, model->rod_length_m, model->platform_joint_cone_rad,
+        model->singularity_cond_max, model->characteristic_length_m, model->platform_mass_kg,
+        model->crank_mass_kg, model->crank_com_along_m, model->rod_mass_kg,
+        model->rod_com_along_m, model->rod_inertia_axial_kgm2,
+        model->rod_inertia_transverse_kgm2, model->rotor_inertia_reflected_kgm2,
+    };
+    if (!rss6i_all_finite(scalars, (int)(sizeof scalars / sizeof scalars[0]))
+        || !rss6i_all_finite(&model->base_points_B[0][0], 3 * RSS6_N_LEGS)
+        || !rss6i_all_finite(&model->motor_frames_B[0][0][0], 9 * RSS6_N_LEGS)
+        || !rss6i_all_finite(&model->platform_anchors_P[0][0], 3 * RSS6_N_LEGS)
+        || !rss6i_all_finite(model->crank_angle_limits_rad, 2)
+        || !rss6i_all_finite(model->elbow_angle_limits_rad, 2)
+        || !rss6i_all_finite(model->rod_tilt_limits_rad, 2)
+        || !rss6i_all_finite(model->platform_com_P_m, 3)
+        || !rss6i_all_finite(&model->platform_inertia_P_kgm2[0][0], 9)
+        || !rss6i_all_finite(model->crank_inertia_kgm2, 3)
+        || !rss6i_all_finite(model->gravity_B_mps2, 3)) {
+        return RSS6_ERR_BAD_MODEL;
+    }
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        if (!orthonormal_right_handed(model->motor_frames_B[leg])) {
+            return RSS6_ERR_BAD_MODEL;
+        }
+    }
+    int ok = model->crank_length_m > 0.0 && model->rod_length_m > 0.0
+             && (model->elbow == 1 || model->elbow == -1)
+             && ordered_limits(model->crank_angle_limits_rad)
+             && ordered_limits(model->elbow_angle_limits_rad)
+             && ordered_limits(model->rod_tilt_limits_rad)
+             && model->rod_tilt_limits_rad[0] > -RSS6_HALF_PI && model->rod_tilt_limits_rad[1] < RSS6_HALF_PI
+             && model->platform_joint_cone_rad > 0.0 && model->platform_joint_cone_rad <= RSS6_PI
+             && model->singularity_cond_max >= 1.0 && model->characteristic_length_m > 0.0
+             && model->platform_mass_kg > 0.0 && physical_inertia(model->platform_inertia_P_kgm2)
+             && model->crank_mass_kg > 0.0 && model->crank_inertia_kgm2[0] >= 0.0
+             && model->crank_inertia_kgm2[1] >= 0.0 && model->crank_inertia_kgm2[2] >= 0.0
+             && model->rod_mass_kg > 0.0 && model->rod_inertia_axial_kgm2 >= 0.0
+             && model->rod_inertia_transverse_kgm2 >= 0.0
+             && model->rotor_inertia_reflected_kgm2 >= 0.0;
+    return ok ? RSS6_OK : RSS6_ERR_BAD_MODEL;
+}
+
+void rss6_data_init(rss6_data *data)
+{
+    for (int i = 0; i < RSS6_N_POSE; ++i) {
+        data->pose[i] = 0.0;
+    }
+    data->Gu_valid = 0;
+    data->cond = 0.0;
+    data->fk_iterations = 0;
+    rss6i_set_failure(data, -1, -1);
+}
+
+void rss6_data_failure(const rss6_data *data, int *leg_out, int *joint_out)
+{
+    *leg_out = data->fail_leg;
+    *joint_out = data->fail_joint;
+}
+
+size_t rss6_model_size(void)
+{
+    return sizeof(rss6_model);
+}
+
+size_t rss6_data_size(void)
+{
+    return sizeof(rss6_data);
+}
