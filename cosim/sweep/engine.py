@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any, Callable, Iterable, Mapping
 
+from distributed import WorkerPlugin, as_completed, get_worker
+
 from .design import Run
 
 RunFunction = Callable[[Path, Mapping[str, str], Mapping[str, Path]], Mapping[str, Any]]
@@ -38,7 +40,7 @@ def run_scenario(scenario: Path, sets: Mapping[str, str],
     return cosim.run_scenario(scenario, out_dir=None, sets=sets, swaps=swaps or None)
 
 
-class FmuShipment:
+class FmuShipment(WorkerPlugin):
     """Dask worker plugin carrying FMU files to each worker once.
 
     The plugin holds the bytes of each FMU; Dask sends it to every worker when registered and
@@ -71,15 +73,17 @@ class FmuShipment:
             self.paths[component] = target
 
 
-def shipped_fmus() -> dict[str, Path]:
-    """The FMUs shipped to the worker running this task, or none outside a worker."""
-    from distributed import get_worker
-
+def current_worker() -> Any:
+    """The Dask worker running this task, or None outside a worker."""
     try:
-        worker = get_worker()
+        return get_worker()
     except ValueError:
-        return {}
-    plugin = worker.plugins.get(FMU_PLUGIN_NAME)
+        return None
+
+
+def shipped_fmus(worker: Any) -> dict[str, Path]:
+    """The FMUs shipped to ``worker`` (none outside a worker or without a shipment)."""
+    plugin = worker.plugins.get(FMU_PLUGIN_NAME) if worker is not None else None
     return dict(plugin.paths) if plugin is not None else {}
 
 
@@ -107,35 +111,47 @@ def failed_record(run: Run, figures: Iterable[str], error: str, task_s: float = 
 def execute_run(run: Run, sets: Mapping[str, str], scenario: Path, figures: Mapping[str, str],
                 run_one: RunFunction) -> dict:
     """One task: run the scenario with ``sets`` and return the run's record (never raises
-    for a failing run; the error is in the record)."""
+    for a failing run; the error is in the record). Besides the table's columns a record
+    holds ``fingerprint``, ``task_s`` (the run's own time, s) and ``worker`` (its address)."""
+    worker = current_worker()
+    where = {"worker": worker.address if worker is not None else "in-process"}
     start_s = time.perf_counter()
     try:
-        summary = run_one(scenario, sets, shipped_fmus())
+        summary = run_one(scenario, sets, shipped_fmus(worker))
         row = collect_figures(summary, figures)
     except Exception as error:  # a failed run is data: record it with its parameters
-        return failed_record(run, figures, f"{type(error).__name__}: {error}",
-                             time.perf_counter() - start_s)
+        return {**failed_record(run, figures, f"{type(error).__name__}: {error}",
+                                time.perf_counter() - start_s), **where}
     return {"run_id": run.run_id, "fingerprint": run.fingerprint, "status": STATUS_OK,
-            **run.values, **row, "error": "", "task_s": time.perf_counter() - start_s}
+            **run.values, **row, "error": "", "task_s": time.perf_counter() - start_s, **where}
+
+
+def drop_partial_record(path: Path) -> None:
+    """Cut a journal back to its last complete line (a crash may have left half a record)."""
+    if path.exists():
+        text = path.read_bytes()
+        if text and not text.endswith(b"\n"):
+            with path.open("r+b") as journal:
+                journal.truncate(text.rfind(b"\n") + 1)
 
 
 def read_journal(path: Path) -> dict[int, dict]:
     """The latest record of each run in a journal (empty if there is none).
 
-    A last line cut short by a crash is ignored; any other unreadable line is an error.
+    Raises
+    ------
+    ValueError
+        Naming the line that is not a run record.
     """
     if not path.exists():
         return {}
     records: dict[int, dict] = {}
-    lines = path.read_text().splitlines()
-    for number, line in enumerate(lines, start=1):
+    for number, line in enumerate(path.read_text().splitlines(), start=1):
         try:
             record = json.loads(line)
-        except json.JSONDecodeError:
-            if number == len(lines):
-                break
+            records[int(record["run_id"])] = record
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError):
             raise ValueError(f"{path}:{number}: not a run record: {line[:80]!r}") from None
-        records[int(record["run_id"])] = record
     return records
 
 
@@ -209,8 +225,6 @@ def execute_on_client(execution: Execution, runs: list[Run], sets: list[Mapping[
     (``distributed.scheduler.allowed-failures`` times); if it still cannot finish, its record
     says so.
     """
-    from distributed import as_completed
-
     by_key = {f"{key_prefix}-{run.run_id:06d}-{run.fingerprint}": run for run in runs}
     futures = client.map(execute_run, runs, sets, key=list(by_key), pure=False,
                          scenario=execution.scenario, figures=execution.figures,

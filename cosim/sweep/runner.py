@@ -11,7 +11,7 @@ from models.params import load_robot
 
 from .design import design_runs, run_sets
 from .engine import (JOURNAL_NAME, STATUS_OK, Execution, FmuShipment, Progress,
-                     RunFunction, execute_in_process, execute_on_client, pending_runs,
+                     RunFunction, drop_partial_record, execute_in_process, execute_on_client, pending_runs,
                      read_journal, run_scenario)
 from .study import Study
 from .table import TABLE_NAME, write_table
@@ -70,6 +70,7 @@ def run_study(study: Study, out_dir: Path, client: Any = None,
     out_dir.mkdir(parents=True, exist_ok=True)
     journal_path = out_dir / JOURNAL_NAME
     runs = design_runs(study)
+    drop_partial_record(journal_path)
     journal = read_journal(journal_path)
     todo = pending_runs(runs, journal)
     nominal = load_robot().values

@@ -1,0 +1,142 @@
+"""A study on a real Dask cluster (scheduler and two workers as separate processes on
+127.0.0.1) gives the same table as in process, and survives a killed worker."""
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from distributed import Client
+
+from cosim.sweep import load_study, run_study
+from cosim.sweep.engine import JOURNAL_NAME, read_journal
+from cosim.sweep.probe import impedance_step
+
+DASK = [sys.executable, "-m", "distributed.cli"]
+STUDY = """
+[study]
+name = "probe_cluster"
+scenario = "wrench_static"
+samples = {samples}
+seed = 3
+
+[parameters.stiffness]
+set = "probe.stiffness"
+values = [300.0, 900.0]
+
+[parameters.delay]
+set = "probe.delay_s"
+values = [0.0, 0.015]
+
+[parameters.damping]
+set = "probe.damping"
+uniform = [4.0, 60.0]
+
+[sets]
+"probe.steps" = {steps}
+
+[figures]
+overshoot_pct = "overshoot_pct"
+stable = "stable"
+"""
+
+
+def start(args, log):
+    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, cwd=Path.cwd(),
+                            start_new_session=True)
+
+
+def stop(processes):
+    for process in processes:
+        if process.poll() is None:
+            process.terminate()
+    for process in processes:
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    """Scheduler plus two single-thread workers (no nanny, so a killed worker stays dead)."""
+    scheduler_file = tmp_path / "scheduler.json"
+    log = (tmp_path / "dask.log").open("w")
+    processes = [start(DASK[:-1] + ["distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                    "--port", "0", "--no-dashboard",
+                                    "--scheduler-file", str(scheduler_file)], log)]
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists():
+            assert processes[0].poll() is None, (tmp_path / "dask.log").read_text()
+            assert time.monotonic() < deadline, "scheduler did not start"
+            time.sleep(0.1)
+        workers = [start(DASK[:-1] + ["distributed.cli.dask_worker", "--scheduler-file",
+                                      str(scheduler_file), "--nthreads", "1", "--no-nanny",
+                                      "--host", "127.0.0.1", "--no-dashboard",
+                                      "--local-directory", str(tmp_path / f"w{i}")], log)
+                   for i in range(2)]
+        processes += workers
+        with Client(scheduler_file=str(scheduler_file)) as client:
+            client.wait_for_workers(2, timeout=60)
+            yield client, workers
+    finally:
+        stop(processes)
+        log.close()
+
+
+def records_written(out):
+    """Complete journal lines so far (the study is appending to it meanwhile)."""
+    journal = out / JOURNAL_NAME
+    return journal.read_text().count("\n") if journal.exists() else 0
+
+
+def write_study(tmp_path, samples, steps):
+    path = tmp_path / "study.toml"
+    path.write_text(STUDY.format(samples=samples, steps=steps))
+    return load_study(path)
+
+
+def test_cluster_table_equals_in_process_table(cluster, tmp_path):
+    client, _ = cluster
+    study = write_study(tmp_path, samples=3, steps=20_000)
+    here = run_study(study, tmp_path / "here", run_one=impedance_step)
+    there = run_study(study, tmp_path / "there", client, run_one=impedance_step)
+    assert there.executed == here.executed == 12
+    assert not there.failed
+    assert there.table.read_text() == here.table.read_text()
+    workers = {r["worker"] for r in read_journal(tmp_path / "there" / JOURNAL_NAME).values()}
+    assert workers <= set(client.scheduler_info()["workers"]) and len(workers) == 2
+
+
+def test_killed_worker_loses_no_run(cluster, tmp_path):
+    client, workers = cluster
+    study = write_study(tmp_path, samples=6, steps=200_000)   # 24 runs of ~0.1-0.3 s
+    out = tmp_path / "killed"
+    finished = {}
+    thread = threading.Thread(target=lambda: finished.update(
+        result=run_study(study, out, client, run_one=impedance_step)))
+    thread.start()
+    try:
+        deadline = time.monotonic() + 60
+        while records_written(out) < 4:
+            assert time.monotonic() < deadline and thread.is_alive(), "study made no progress"
+            time.sleep(0.02)
+        victim = workers[0]
+        os.killpg(victim.pid, signal.SIGKILL)
+        victim.wait()
+        done_at_kill = records_written(out)
+    finally:
+        thread.join(timeout=120)
+    assert not thread.is_alive()
+    result = finished["result"]
+    assert done_at_kill < 24
+    assert [r["run_id"] for r in result.records] == list(range(24))
+    assert not result.failed, result.failed
+    assert len({r["worker"] for r in result.records}) == 2   # the dead worker had done some
+    expected = run_study(study, tmp_path / "here", run_one=impedance_step)
+    assert result.table.read_text() == expected.table.read_text()

@@ -1,0 +1,82 @@
+"""Failed runs are recorded with their error and parameters; a study resumes where it stopped."""
+import csv
+
+from cosim.sweep import load_study, run_study
+from cosim.sweep.engine import JOURNAL_NAME
+from cosim.sweep.probe import impedance_step
+
+STUDY = """
+[study]
+name = "probe_resume"
+scenario = "wrench_static"
+samples = 2
+seed = 5
+
+[parameters.mass]
+set = "probe.mass"
+values = [1.0, 0.0, 2.0]
+
+[parameters.damping]
+set = "probe.damping"
+uniform = [10.0, 50.0]
+
+[figures]
+peak_m = "peak_m"
+"""
+
+
+def load(tmp_path, text=STUDY):
+    path = tmp_path / "study.toml"
+    path.write_text(text)
+    return load_study(path)
+
+
+def rows(path):
+    with path.open() as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_failed_run_is_a_row_with_its_error_and_parameters(tmp_path):
+    study = load(tmp_path)
+    result = run_study(study, tmp_path / "out", run_one=impedance_step)
+    table = rows(result.table)
+    assert [row["run_id"] for row in table] == [str(i) for i in range(6)]
+    failed = [row for row in table if row["status"] == "failed"]
+    assert [row["mass"] for row in failed] == ["0.0", "0.0"]
+    assert all("ValueError" in row["error"] and "mass" in row["error"] for row in failed)
+    assert all(row["peak_m"] == "" and row["damping"] != "" for row in failed)
+    assert all(float(row["peak_m"]) > 0 for row in table if row["status"] == "ok")
+
+
+def test_missing_figure_fails_the_run_naming_the_key(tmp_path):
+    study = load(tmp_path, STUDY.replace('peak_m = "peak_m"', 'peak_m = "peak_mm"'))
+    result = run_study(study, tmp_path / "out", run_one=impedance_step)
+    assert len(result.failed) == 6
+    ran = [r for r in result.failed if r["mass"] != 0.0]
+    assert len(ran) == 4
+    assert all("peak_mm" in r["error"] and "'peak_m'" in r["error"] for r in ran)
+
+
+def test_resume_skips_finished_runs_and_retries_failed_ones(tmp_path):
+    study = load(tmp_path)
+    out = tmp_path / "out"
+    complete = run_study(study, out, run_one=impedance_step)
+    journal = out / JOURNAL_NAME
+    lines = journal.read_text().splitlines()
+    # an interrupted session: three records written, the fourth cut short by the crash
+    journal.write_text("\n".join(lines[:3]) + "\n" + lines[3][:20])
+    resumed = run_study(study, out, run_one=impedance_step)
+    assert resumed.executed == 4   # run 2 (failed) and runs 3 to 5
+    assert resumed.table.read_text() == complete.table.read_text()
+    again = run_study(study, out, run_one=impedance_step)
+    assert again.executed == len(complete.failed) == 2
+    assert again.table.read_text() == complete.table.read_text()
+
+
+def test_changed_design_reruns_the_changed_runs_only(tmp_path):
+    out = tmp_path / "out"
+    run_study(load(tmp_path), out, run_one=impedance_step)
+    changed = load(tmp_path, STUDY.replace("values = [1.0, 0.0, 2.0]", "values = [1.0, 0.0, 3.0]"))
+    result = run_study(changed, out, run_one=impedance_step)
+    assert result.executed == 2 + 2   # the two mass = 3.0 runs and the two failed ones
+    assert [r["mass"] for r in result.records] == [1.0, 1.0, 0.0, 0.0, 3.0, 3.0]
