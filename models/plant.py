@@ -1,0 +1,712 @@
+"""The 6-RSS plant: an Exudyn multibody model with six MX-64T servos, stepped from outside.
+
+The model is built in redundant coordinates from the *true* robot: the platform, six cranks
+and six rods are rigid bodies with their own Euler-parameter nodes; revolute joints tie the
+cranks to the ground at the motors, spherical joints tie each rod to its crank and to the
+platform. Each motor acts on its crank through a torsional spring-damper connector whose
+torque and damping are refreshed every substep from the MX-64T model (``models.mx64``).
+Model, assumptions and numbering: docs/plant.md.
+
+:class:`Rss6PlantSim` is the stepping interface (``setup / do_step / get / set``) with the
+variable names of the FMU (``fmus/plant``), usable and testable without FMI.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+import exudyn as exu
+import numpy as np
+from exudyn.rigidBodyUtilities import RigidBodyInertia
+
+from controller.core import ControllerCore, ControllerCoreError
+from models import mx64
+from models.params import N_LEGS, RobotParams
+
+N_BODIES = 1 + 2 * N_LEGS          # platform, six cranks, six rods
+BODY_NONE, BODY_PLATFORM, BODY_FIRST_CRANK, BODY_FIRST_ROD = 0, 1, 2, 8
+DRIVE_MODES = ("servo", "spring")
+
+
+class PlantError(ValueError):
+    """Bad input to the plant (variable name, value, body index, configuration)."""
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A rigid obstacle the platform and the links can hit (penalty contact).
+
+    Attributes
+    ----------
+    kind : str
+        ``"none"``, ``"plane"`` or ``"sphere"``.
+    point_B : ndarray, shape (3,)
+        A point of the plane, or the sphere's centre, m in B.
+    normal_B : ndarray, shape (3,)
+        The plane's outward normal (free side), unit vector in B (plane only).
+    radius_m : float
+        Sphere radius.
+    stiffness_N_per_m, damping_Ns_per_m : float
+        Penalty stiffness and damping of the contact force along the normal.
+    """
+
+    kind: str = "none"
+    point_B: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    normal_B: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    radius_m: float = 0.0
+    stiffness_N_per_m: float = 2.0e4
+    damping_Ns_per_m: float = 20.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("none", "plane", "sphere"):
+            raise PlantError(f"obstacle kind: must be 'none', 'plane' or 'sphere', got {self.kind!r}")
+        norm = float(np.linalg.norm(self.normal_B))
+        if self.kind == "plane" and not norm > 0.0:
+            raise PlantError("obstacle normal: must be a nonzero vector")
+        if self.kind == "sphere" and not self.radius_m > 0.0:
+            raise PlantError(f"obstacle radius: must be positive, got {self.radius_m}")
+        if self.stiffness_N_per_m < 0.0 or self.damping_Ns_per_m < 0.0:
+            raise PlantError("obstacle stiffness and damping: must not be negative")
+
+    def penetration(self, points_B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Penetration depth (m, > 0 inside) and outward unit normal for each point (n, 3)."""
+        if self.kind == "plane":
+            normal = np.asarray(self.normal_B, float) / np.linalg.norm(self.normal_B)
+            depth = -(points_B - self.point_B) @ normal
+            return depth, np.broadcast_to(normal, points_B.shape)
+        if self.kind == "sphere":
+            offset = points_B - self.point_B
+            distance = np.linalg.norm(offset, axis=1)
+            normal = offset / np.maximum(distance, 1e-12)[:, None]
+            return self.radius_m - distance, normal
+        return np.full(len(points_B), -np.inf), np.zeros_like(points_B)
+
+
+# ---------------------------------------------------------------- pure kinematics
+
+def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """R_BP = Rz(yaw) · Ry(pitch) · Rx(roll)."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch),
+                              math.sin(pitch), math.cos(yaw), math.sin(yaw))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def rpy_from_rotation(rotation: np.ndarray) -> np.ndarray:
+    """[roll, pitch, yaw] of R = Rz Ry Rx (|pitch| < π/2)."""
+    return np.array([math.atan2(rotation[2, 1], rotation[2, 2]),
+                     math.asin(max(-1.0, min(1.0, -rotation[2, 0]))),
+                     math.atan2(rotation[1, 0], rotation[0, 0])])
+
+
+def rpy_rate_matrix(rpy: np.ndarray) -> np.ndarray:
+    """E(y): ω_B = E · [roll_dot, pitch_dot, yaw_dot] for R = Rz Ry Rx."""
+    _, pitch, yaw = rpy
+    cp, sp, cy, sy = math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    return np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
+
+
+def _rotation_from_ep(ep: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) from Euler parameters (n, 4), normalised."""
+    p0, p1, p2, p3 = (ep / np.sqrt((ep * ep).sum(axis=1))[:, None]).T
+    rotation = np.empty((len(ep), 3, 3))
+    rotation[:, 0, 0] = 1 - 2 * (p2 * p2 + p3 * p3)
+    rotation[:, 0, 1] = 2 * (p1 * p2 - p0 * p3)
+    rotation[:, 0, 2] = 2 * (p1 * p3 + p0 * p2)
+    rotation[:, 1, 0] = 2 * (p1 * p2 + p0 * p3)
+    rotation[:, 1, 1] = 1 - 2 * (p1 * p1 + p3 * p3)
+    rotation[:, 1, 2] = 2 * (p2 * p3 - p0 * p1)
+    rotation[:, 2, 0] = 2 * (p1 * p3 - p0 * p2)
+    rotation[:, 2, 1] = 2 * (p2 * p3 + p0 * p1)
+    rotation[:, 2, 2] = 1 - 2 * (p1 * p1 + p2 * p2)
+    return rotation
+
+
+def _angular_from_ep(ep: np.ndarray, ep_rate: np.ndarray) -> np.ndarray:
+    """Global angular velocity (or, with ep_rate = p̈, acceleration) ω = 2 G(p) ṗ, (n, 3)."""
+    p0, p1, p2, p3 = ep.T
+    d0, d1, d2, d3 = ep_rate.T
+    return 2.0 * np.column_stack([-p1 * d0 + p0 * d1 - p3 * d2 + p2 * d3,
+                                  -p2 * d0 + p3 * d1 + p0 * d2 - p1 * d3,
+                                  -p3 * d0 - p2 * d1 + p1 * d2 + p0 * d3])
+
+
+def _rotation_about_y(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def body_frames(robot: RobotParams, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Origins (13, 3) and rotations (13, 3, 3) of the body frames for tree coordinates q (24).
+
+    Body frames: platform = P; crank i: origin b_i, x along the crank, y = y_m; rod i:
+    origin at the crank tip, x along the rod towards the platform, y normal to x in the
+    plane of x and y_m. Order: platform, cranks 0..5, rods 0..5.
+    """
+    origins = np.zeros((N_BODIES, 3))
+    rotations = np.zeros((N_BODIES, 3, 3))
+    origins[0] = q[0:3]
+    rotations[0] = rotation_rpy(*q[3:6])
+    l1 = float(robot["geometry.crank_length"])
+    for leg in range(N_LEGS):
+        frame = robot.motor_frames_B[leg]
+        crank = frame @ _rotation_about_y(-q[6 + 3 * leg])
+        tip = robot.base_points_B[leg] + l1 * crank[:, 0]
+        anchor = origins[0] + rotations[0] @ robot.platform_anchors_P[leg]
+        along = (anchor - tip) / np.linalg.norm(anchor - tip)
+        side = frame[:, 1] - (frame[:, 1] @ along) * along
+        side /= np.linalg.norm(side)
+        origins[1 + leg], rotations[1 + leg] = robot.base_points_B[leg], crank
+        origins[1 + N_LEGS + leg] = tip
+        rotations[1 + N_LEGS + leg] = np.column_stack([along, side, np.cross(along, side)])
+    return origins, rotations
+
+
+def body_inertias(robot: RobotParams, rotor_inertia: bool = True) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """(mass kg, COM in the body frame m, inertia about the COM in the body frame kg m²) per body.
+
+    The crank carries the rotor's inertia reflected through the gear about its motor axis
+    (body y) when ``rotor_inertia`` is true.
+    """
+    ixx, iyy, izz, ixy, ixz, iyz = robot["inertia.platform.inertia"]
+    platform = (float(robot["inertia.platform.mass"]), robot.array("inertia.platform.com"),
+                np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
+    crank_inertia = np.diag(robot.array("inertia.crank.inertia"))
+    if rotor_inertia:
+        crank_inertia += np.eye(3) * mx64.MotorConstants.from_robot(robot).reflected_inertia_kgm2
+    crank = (float(robot["inertia.crank.mass"]),
+             np.array([float(robot["inertia.crank.com_along"]), 0.0, 0.0]), crank_inertia)
+    transverse = float(robot["inertia.rod.inertia_transverse"])
+    rod = (float(robot["inertia.rod.mass"]), np.array([float(robot["inertia.rod.com_along"]), 0.0, 0.0]),
+           np.diag([float(robot["inertia.rod.inertia_axial"]), transverse, transverse]))
+    return [platform] + [crank] * N_LEGS + [rod] * N_LEGS
+
+
+def projected_wrench(robot: RobotParams, pose: np.ndarray, g_u: np.ndarray, body: int,
+                     point_B: np.ndarray, force_B: np.ndarray, torque_B: np.ndarray,
+                     crank_tips_B: np.ndarray) -> np.ndarray:
+    """A wrench on a moving body as the generalised force conjugate to ẏ (6,).
+
+    Parameters
+    ----------
+    robot : RobotParams
+    pose : ndarray, shape (6,)
+        Platform pose y.
+    g_u : ndarray, shape (6, 6)
+        Actuated rows of G = ∂γ/∂y at ``pose`` (θ̇1 = G_u ẏ).
+    body : int
+        1 platform, 2..7 cranks, 8..13 rods (docs/plant.md).
+    point_B, force_B, torque_B : ndarray, shape (3,)
+        Point of application, force and torque, all in B.
+    crank_tips_B : ndarray, shape (6, 3)
+        Crank tip positions at ``pose``.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        ``[F; Eᵀ m]`` with F the force and m the moment about P's origin seen at the
+        platform: Σ (force · point velocity + torque · body angular velocity) = wᵀ ẏ for
+        every ẏ. A rod's spin is idle, so a torque about its axis projects to zero.
+    """
+    rotation_e = rpy_rate_matrix(pose[3:6])
+
+    def at_platform(point: np.ndarray, force: np.ndarray, torque: np.ndarray) -> np.ndarray:
+        moment = np.cross(point - pose[:3], force) + torque
+        return np.concatenate([force, rotation_e.T @ moment])
+
+    if body == BODY_PLATFORM:
+        return at_platform(point_B, force_B, torque_B)
+    leg = (body - BODY_FIRST_CRANK) % N_LEGS
+    axis = -robot.motor_frames_B[leg][:, 1]
+    base = robot.base_points_B[leg]
+    if body < BODY_FIRST_ROD:
+        crank_power = np.cross(axis, point_B - base) @ force_B + axis @ torque_B
+        return g_u[leg] * crank_power
+    tip = crank_tips_B[leg]
+    anchor = pose[:3] + rotation_rpy(*pose[3:6]) @ robot.platform_anchors_P[leg]
+    rod = anchor - tip
+    length = np.linalg.norm(rod)
+    # ω_perp = d × (v_A − v_C) / l, so ω_perp·X = (v_A − v_C)·(X × d)/l.
+    share = np.cross(np.cross(point_B - tip, force_B) + torque_B, rod / length) / length
+    crank_power = np.cross(axis, tip - base) @ (force_B - share)
+    return g_u[leg] * crank_power + at_platform(anchor, share, np.zeros(3))
+
+
+# ---------------------------------------------------------------- variables
+
+def _names(base: str, count: int) -> list[str]:
+    return [f"{base}[{k}]" for k in range(1, count + 1)]
+
+
+# name -> (size, is_integer)
+INPUTS: dict[str, tuple[int, bool]] = {
+    "dxl_goal_position": (N_LEGS, True), "ext_force": (3, False), "ext_torque": (3, False),
+    "ext_body": (1, True), "ext_point": (3, False),
+}
+OUTPUTS: dict[str, tuple[int, bool]] = {
+    "dxl_present_position": (N_LEGS, True), "dxl_present_speed": (N_LEGS, True),
+    "dxl_present_load": (N_LEGS, True), "dxl_current": (N_LEGS, True),
+    "pose": (6, False), "twist": (6, False), "joint_angle": (N_LEGS, False),
+    "joint_torque": (N_LEGS, False), "motor_torque": (N_LEGS, False),
+    "applied_wrench": (6, False), "true_wrench": (6, False), "contact_point": (3, False),
+    "contact_force": (3, False), "constraint_error": (1, False),
+}
+_INDEXED = re.compile(r"^(\w+)\[(\d+)\]$")
+
+
+class Rss6PlantSim:
+    """The plant, stepped from outside: ``setup(pose)``, then ``set`` / ``do_step`` / ``get``.
+
+    Parameters
+    ----------
+    robot : RobotParams
+        The true robot.
+    substeps : int
+        Exudyn steps per communication step.
+    drive : str
+        ``"servo"``: MX-64T motors under their PID. ``"spring"``: each motor replaced by a
+        torsional spring-damper about its angle at the home pose (energy and statics checks).
+    spring_stiffness_Nm_per_rad, spring_damping_Nms : float
+        The spring drive's constants.
+    rotor_inertia : bool
+        Add the rotor's reflected inertia to the cranks.
+    friction : bool
+        Coulomb and viscous friction on (servo drive).
+    spectral_radius : float
+        Generalised-α spectral radius at infinite frequency; 1 is the non-dissipative
+        trapezoidal rule.
+    obstacle : Obstacle, optional
+    stiction_speed_rad_s : float
+        Width of the linear zone of the regularised Coulomb friction.
+
+    Variables: ``INPUTS`` and ``OUTPUTS`` (FMI names, e.g. ``pose[3]`` or the whole
+    ``pose``); ``ext_body`` numbering: 0 none, 1 platform, 2..7 cranks, 8..13 rods.
+    """
+
+    def __init__(self, robot: RobotParams, substeps: int = 1, drive: str = "servo",
+                 spring_stiffness_Nm_per_rad: float = 50.0, spring_damping_Nms: float = 0.0,
+                 rotor_inertia: bool = True, friction: bool = True, spectral_radius: float = 0.8,
+                 obstacle: Obstacle | None = None, stiction_speed_rad_s: float = 0.02) -> None:
+        if int(substeps) != substeps or substeps < 1:
+            raise PlantError(f"substeps: must be a positive integer, got {substeps!r}")
+        if drive not in DRIVE_MODES:
+            raise PlantError(f"drive: must be one of {DRIVE_MODES}, got {drive!r}")
+        if not 0.0 <= spectral_radius <= 1.0:
+            raise PlantError(f"spectral_radius: must be in [0, 1], got {spectral_radius}")
+        self.robot = robot
+        self.substeps = int(substeps)
+        self.drive = drive
+        self.spring_stiffness = float(spring_stiffness_Nm_per_rad)
+        self.spring_damping = float(spring_damping_Nms)
+        self.rotor_inertia = rotor_inertia
+        self.spectral_radius = spectral_radius
+        self.obstacle = obstacle or Obstacle()
+        self.stiction_speed = float(stiction_speed_rad_s)
+        motor = mx64.MotorConstants.from_robot(robot)
+        if not friction:
+            motor = mx64.MotorConstants(**{**motor.__dict__, "coulomb_friction_Nm": 0.0,
+                                           "viscous_friction_Nms": 0.0})
+        self.motor = motor
+        self.servo = mx64.ServoConstants.from_robot(robot)
+        self.core = ControllerCore(robot)
+        self.inputs = {name: np.zeros(size, dtype=np.int64 if integer else float)
+                       for name, (size, integer) in INPUTS.items()}
+        self.outputs = {name: np.zeros(size, dtype=np.int64 if integer else float)
+                        for name, (size, integer) in OUTPUTS.items()}
+        self.time_s = 0.0
+        self._mbs = None
+
+    # ------------------------------------------------------------ building
+
+    def setup(self, start_pose: np.ndarray, start_time_s: float = 0.0) -> None:
+        """Build the Exudyn model at rest in ``start_pose`` and initialise the solver.
+
+        The goal positions start at the servos' present positions (the robot holds).
+        """
+        pose = np.asarray(start_pose, dtype=float)
+        if pose.shape != (6,) or not np.all(np.isfinite(pose)):
+            raise PlantError(f"start_pose: must be 6 finite numbers, got {start_pose!r}")
+        try:
+            q = self.core.ik(pose)
+            self._crank_home = self.core.ik(self.robot.home_pose)[6::3]
+        except ControllerCoreError as error:
+            raise PlantError(f"start_pose: {error}") from None
+        self._crank_start = q[6::3].copy()
+        origins, rotations = body_frames(self.robot, q)
+        self._build(origins, rotations)
+        self.time_s = float(start_time_s)
+        self._substep_count = 0
+        self._pid_count = 0
+        self._pid_integral = np.zeros(N_LEGS)
+        self._pid_error = np.zeros(N_LEGS)
+        self._pwm = np.zeros(N_LEGS)
+        self._read_state()
+        self.inputs["dxl_goal_position"][:] = mx64.position_register(self._crank_angle, self.servo)
+        self._pid_error[:] = self.inputs["dxl_goal_position"] - self._present_ticks
+        self._update_drives()
+        self._external_loads()
+        self._update_outputs()
+
+    def _build(self, origins: np.ndarray, rotations: np.ndarray) -> None:
+        system = exu.SystemContainer()
+        mbs = system.AddSystem()
+        ground = mbs.CreateGround()
+        gravity = self.robot.array("gravity.vector")
+        self._nodes, com_local, bodies = [], [], []
+        for index, (mass, com, inertia) in enumerate(body_inertias(self.robot, self.rotor_inertia)):
+            rotation = rotations[index]
+            created = mbs.CreateRigidBody(
+                inertia=RigidBodyInertia(mass=mass, inertiaTensor=inertia),
+                referencePosition=origins[index] + rotation @ com,
+                referenceRotationMatrix=rotation, gravity=gravity, returnDict=True)
+            bodies.append(created["bodyNumber"])
+            self._nodes.append(created["nodeNumber"])
+            com_local.append(com)
+        inertias = body_inertias(self.robot, self.rotor_inertia)
+        self._com_local = np.array(com_local)
+        self._masses = np.array([mass for mass, _, _ in inertias])
+        self._inertias = np.array([inertia for _, _, inertia in inertias])
+        self._drives = []
+        for leg in range(N_LEGS):
+            crank, rod = bodies[1 + leg], bodies[1 + N_LEGS + leg]
+            axis = -self.robot.motor_frames_B[leg][:, 1]
+            mbs.CreateRevoluteJoint(itemNumbers=[ground, crank], position=origins[1 + leg],
+                                    axis=axis, show=False)
+            mbs.CreateSphericalJoint(itemNumbers=[crank, rod], position=origins[1 + N_LEGS + leg],
+                                     show=False)
+            anchor = origins[0] + rotations[0] @ self.robot.platform_anchors_P[leg]
+            mbs.CreateSphericalJoint(itemNumbers=[rod, bodies[0]], position=anchor, show=False)
+            spring = self.drive == "spring"
+            self._drives.append(mbs.CreateTorsionalSpringDamper(
+                itemNumbers=[ground, crank], position=origins[1 + leg], axis=axis,
+                stiffness=self.spring_stiffness if spring else 0.0,
+                damping=self.spring_damping if spring else 0.0,
+                offset=self._crank_home[leg] - self._crank_start[leg] if spring else 0.0,
+                unlimitedRotations=False, show=False))
+        self._forces = [mbs.CreateForce(bodyNumber=b, loadVector=[0.0, 0.0, 0.0], show=False)
+                        for b in bodies]
+        self._torques = [mbs.CreateTorque(bodyNumber=b, loadVector=[0.0, 0.0, 0.0], show=False)
+                         for b in bodies]
+        mbs.Assemble()
+        settings = exu.SimulationSettings()
+        settings.linearSolverType = exu.LinearSolverType.EigenSparse
+        settings.linearSolverSettings.reuseAnalyzedPattern = True
+        settings.solutionSettings.writeSolutionToFile = False
+        settings.solutionSettings.sensorsWritePeriod = 1e9
+        settings.timeIntegration.verboseMode = 0
+        settings.timeIntegration.generalizedAlpha.spectralRadius = self.spectral_radius
+        settings.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
+        settings.timeIntegration.newton.useModifiedNewton = True
+        settings.timeIntegration.newton.relativeTolerance = 1e-10
+        settings.timeIntegration.newton.absoluteTolerance = 1e-12
+        settings.timeIntegration.numberOfSteps = 1
+        settings.timeIntegration.endTime = 1e-3
+        settings.displayStatistics = False
+        settings.displayComputationTime = False
+        self._system, self._mbs, self._settings = system, mbs, settings
+        self._solver = exu.MainSolverImplicitSecondOrder()
+        self._solver_ready = False
+        ode2_index = np.array([mbs.GetNodeODE2Index(n) for n in self._nodes])
+        self._state_columns = ode2_index[:, None] + np.arange(7)
+        reference = np.asarray(mbs.systemData.GetODE2Coordinates(
+            configuration=exu.ConfigurationType.Reference))
+        self._reference = reference[self._state_columns]
+        self._applied_force = np.zeros((N_BODIES, 3))
+        self._applied_torque = np.zeros((N_BODIES, 3))
+        self._point_sets = self._define_point_sets()
+
+    def _define_point_sets(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Body points used each step: (0-based body indices, points in the body frames).
+
+        ``joints_a``/``joints_b``: the two sides of the 18 joints (revolute joint points on
+        the crank against the ground points, crank tip against rod start, rod end against
+        platform anchor). ``probes``: contact probes (platform centre and anchors, crank
+        tips, rod midpoints). ``tips``: crank tips.
+        """
+        l1 = float(self.robot["geometry.crank_length"])
+        l2 = float(self.robot["geometry.rod_length"])
+        cranks = np.arange(1, 1 + N_LEGS)
+        rods = cranks + N_LEGS
+        zeros = np.zeros((N_LEGS, 3))
+        along = np.zeros((N_LEGS, 3))
+        along[:, 0] = 1.0
+        anchors = self.robot.platform_anchors_P
+        platform = np.zeros(N_LEGS, dtype=int)
+        return {
+            "joints_a": (np.concatenate([cranks, cranks, rods]),
+                         np.concatenate([zeros, l1 * along, l2 * along])),
+            "joints_b": (np.concatenate([rods, platform]), np.concatenate([zeros, anchors])),
+            "probes": (np.concatenate([[0], platform, cranks, rods]),
+                       np.concatenate([np.zeros((1, 3)), anchors, l1 * along, 0.5 * l2 * along])),
+            "tips": (cranks, l1 * along),
+        }
+
+    def _points_B(self, key: str) -> np.ndarray:
+        bodies, local = self._point_sets[key]
+        com_local = self._com_local[bodies]
+        return self._com_B[bodies] + np.einsum("nij,nj->ni", self._rot_B[bodies], local - com_local)
+
+    # ------------------------------------------------------------ state
+
+    def _read_state(self) -> None:
+        data = self._mbs.systemData
+        columns = self._state_columns
+        coords = self._reference + np.asarray(data.GetODE2Coordinates())[columns]
+        rates = np.asarray(data.GetODE2Coordinates_t())[columns]
+        ep = coords[:, 3:]
+        self._com_B = coords[:, :3]
+        self._rot_B = _rotation_from_ep(ep)
+        self._com_velocity_B = rates[:, :3]
+        self._omega_B = _angular_from_ep(ep, rates[:, 3:])
+        crank_x = self._rot_B[1:1 + N_LEGS, :, 0]
+        frames = self.robot.motor_frames_B
+        self._crank_angle = np.arctan2((crank_x * frames[:, :, 2]).sum(axis=1),
+                                       (crank_x * frames[:, :, 0]).sum(axis=1))
+        self._crank_rate = -(self._omega_B[1:1 + N_LEGS] * frames[:, :, 1]).sum(axis=1)
+        self._present_ticks = mx64.position_register(self._crank_angle, self.servo)
+
+    def _crank_acceleration(self) -> np.ndarray:
+        """Crank angular accelerations (rad/s², about −y_m) at the present state."""
+        columns = self._state_columns[1:1 + N_LEGS]
+        coords = self._reference[1:1 + N_LEGS] + np.asarray(
+            self._mbs.systemData.GetODE2Coordinates())[columns]
+        accelerations = np.asarray(self._mbs.systemData.GetODE2Coordinates_tt())[columns]
+        alpha = _angular_from_ep(coords[:, 3:], accelerations[:, 3:])
+        return -(alpha * self.robot.motor_frames_B[:, :, 1]).sum(axis=1)
+
+    def body_point_B(self, body_index: int, point_local: np.ndarray) -> np.ndarray:
+        """Position in B of a point given in a body frame (0-based body index)."""
+        return self._com_B[body_index] + self._rot_B[body_index] @ (
+            np.asarray(point_local) - self._com_local[body_index])
+
+    def mechanical_energy_J(self) -> tuple[float, float, float]:
+        """Kinetic, gravitational and drive-spring energy (J) of the present state.
+
+        The spring term is the torsional springs of the ``"spring"`` drive (zero otherwise);
+        gravity is measured from the base frame's origin.
+        """
+        masses = self._masses
+        kinetic = 0.5 * float(masses @ (self._com_velocity_B ** 2).sum(axis=1))
+        omega_body = np.einsum("nji,nj->ni", self._rot_B, self._omega_B)
+        kinetic += 0.5 * float(np.einsum("ni,nij,nj->", omega_body, self._inertias, omega_body))
+        gravity = -float(masses @ (self._com_B @ self.robot.array("gravity.vector")))
+        spring = 0.0
+        if self.drive == "spring":
+            spring = 0.5 * self.spring_stiffness * float(
+                ((self._crank_angle - self._crank_home) ** 2).sum())
+        return kinetic, gravity, spring
+
+    def _platform_pose(self) -> np.ndarray:
+        origin = self.body_point_B(0, np.zeros(3))
+        return np.concatenate([origin, rpy_from_rotation(self._rot_B[0])])
+
+    # ------------------------------------------------------------ drive and loads
+
+    def _update_drives(self) -> None:
+        if self.drive == "spring":
+            return
+        period_count = self.servo.pid_rate_hz * self.time_s
+        while self._pid_count <= period_count + 1e-9:
+            self._pwm, self._pid_integral, self._pid_error = mx64.pid_update(
+                self.inputs["dxl_goal_position"], self._present_ticks, self._pid_integral,
+                self._pid_error, self.servo)
+            self._pid_count += 1
+        voltage = mx64.joint_voltage(self._pwm, self.motor, self.servo)
+        offsets, damping = mx64.linear_drive(voltage, self._crank_rate, self.motor,
+                                             self.stiction_speed)
+        for drive, offset, coefficient in zip(self._drives, offsets, damping):
+            self._mbs.SetObjectParameter(drive, "torque", -offset)
+            self._mbs.SetObjectParameter(drive, "damping", coefficient)
+        self._voltage, self._drive_offset, self._drive_damping = voltage, offsets, damping
+
+    def _external_loads(self) -> tuple[np.ndarray, np.ndarray]:
+        """Force and torque (13, 3) about each COM from the scenario wrench and the obstacle.
+
+        Also keeps the point of the scenario force and the contact (body, point, force)
+        for the outputs.
+        """
+        force = np.zeros((N_BODIES, 3))
+        torque = np.zeros((N_BODIES, 3))
+        body = int(self.inputs["ext_body"][0])
+        point_B = np.zeros(3)
+        if body != BODY_NONE:
+            point_B = self.body_point_B(body - 1, self.inputs["ext_point"])
+            force[body - 1] += self.inputs["ext_force"]
+            torque[body - 1] += self.inputs["ext_torque"] + np.cross(
+                point_B - self._com_B[body - 1], self.inputs["ext_force"])
+        contact_body, contact_point, contact_force = BODY_NONE, np.zeros(3), np.zeros(3)
+        if self.obstacle.kind != "none":
+            probes = self._points_B("probes")
+            owners = self._point_sets["probes"][0]
+            depth, normal = self.obstacle.penetration(probes)
+            deepest = int(np.argmax(depth))
+            if depth[deepest] > 0.0:
+                owner = owners[deepest]
+                velocity = self._com_velocity_B[owner] + np.cross(
+                    self._omega_B[owner], probes[deepest] - self._com_B[owner])
+                magnitude = self.obstacle.stiffness_N_per_m * depth[deepest] \
+                    - self.obstacle.damping_Ns_per_m * (velocity @ normal[deepest])
+                contact_body, contact_point = owner + 1, probes[deepest]
+                contact_force = max(magnitude, 0.0) * normal[deepest]
+                force[owner] += contact_force
+                torque[owner] += np.cross(contact_point - self._com_B[owner], contact_force)
+        self._contact = (contact_body, contact_point, contact_force)
+        self._ext_point_B = point_B
+        return force, torque
+
+    def _apply_loads(self) -> None:
+        force, torque = self._external_loads()
+        for body in np.flatnonzero(np.any(force != self._applied_force, axis=1)):
+            self._mbs.SetLoadParameter(self._forces[body], "loadVector", force[body].tolist())
+        for body in np.flatnonzero(np.any(torque != self._applied_torque, axis=1)):
+            self._mbs.SetLoadParameter(self._torques[body], "loadVector", torque[body].tolist())
+        self._applied_force, self._applied_torque = force, torque
+
+    # ------------------------------------------------------------ stepping
+
+    def do_step(self, t: float, h: float) -> None:
+        """Advance from ``t`` to ``t + h`` in ``substeps`` Exudyn steps.
+
+        Raises
+        ------
+        PlantError
+            ``setup`` was not called, t does not continue the plant's time, h is not positive,
+            or the solver fails (the message says which).
+        """
+        if self._mbs is None:
+            raise PlantError("do_step: setup(start_pose) must be called first")
+        if not h > 0.0:
+            raise PlantError(f"do_step: step size must be positive, got {h}")
+        if abs(t - self.time_s) > 1e-9 * max(1.0, abs(t)):
+            raise PlantError(f"do_step: t = {t} does not continue the plant's time {self.time_s}")
+        substep = h / self.substeps
+        start = t
+        for k in range(self.substeps):
+            self.time_s = start + k * substep
+            self._update_drives()
+            self._apply_loads()
+            self._solve(self.time_s, substep)
+            self._read_state()
+        self.time_s = start + h
+        self._update_outputs()
+
+    def _solve(self, t: float, h: float) -> None:
+        solver, settings = self._solver, self._settings
+        if not self._solver_ready or abs(h - settings.timeIntegration.endTime
+                                         / settings.timeIntegration.numberOfSteps) > 1e-15:
+            settings.timeIntegration.startTime = t
+            settings.timeIntegration.endTime = t + h
+            settings.timeIntegration.numberOfSteps = 1
+            if self._solver_ready:
+                solver.FinalizeSolver(self._mbs, settings)
+            solver.InitializeSolver(self._mbs, settings)
+            self._solver_ready = True
+        solver.it.startTime = t
+        solver.it.endTime = t + h
+        solver.it.currentTime = t
+        if not solver.SolveSteps(self._mbs, settings):
+            raise PlantError(f"do_step: Exudyn solver did not converge at t = {t:.6f} s")
+
+    # ------------------------------------------------------------ outputs
+
+    def _update_outputs(self) -> None:
+        out = self.outputs
+        pose = self._platform_pose()
+        origin_velocity = self._com_velocity_B[0] + np.cross(
+            self._omega_B[0], self._rot_B[0] @ -self._com_local[0])
+        out["pose"][:] = pose
+        out["twist"][:] = np.concatenate([origin_velocity, self._omega_B[0]])
+        out["joint_angle"][:] = self._crank_angle
+        if self.drive == "servo":
+            current = mx64.motor_current(self._voltage, self._crank_rate, self.motor)
+            connector_torque = self._drive_offset - self._drive_damping * self._crank_rate
+        else:
+            current = np.zeros(N_LEGS)
+            connector_torque = (self.spring_stiffness * (self._crank_home - self._crank_angle)
+                                - self.spring_damping * self._crank_rate)
+        reflected = self.motor.reflected_inertia_kgm2 if self.rotor_inertia else 0.0
+        out["joint_torque"][:] = connector_torque - reflected * self._crank_acceleration()
+        out["motor_torque"][:] = self.motor.torque_per_current_Nm_per_A * current
+        out["dxl_present_position"][:] = self._present_ticks
+        out["dxl_present_speed"][:] = mx64.speed_register(self._crank_rate, self.servo)
+        out["dxl_present_load"][:] = mx64.load_register(current, self.motor, self.servo)
+        out["dxl_current"][:] = mx64.current_register(current, self.servo)
+        _, contact_point, contact_force = self._contact
+        out["contact_point"][:] = contact_point
+        out["contact_force"][:] = contact_force
+        out["constraint_error"][0] = self._constraint_error()
+        out["applied_wrench"][:3] = self.inputs["ext_force"]
+        out["applied_wrench"][3:] = self.inputs["ext_torque"]
+        out["true_wrench"][:] = self._true_wrench(pose)
+
+    def _true_wrench(self, pose: np.ndarray) -> np.ndarray:
+        """Scenario wrench plus contact force, projected on the platform."""
+        loads = []
+        body = int(self.inputs["ext_body"][0])
+        if body != BODY_NONE and (self.inputs["ext_force"].any() or self.inputs["ext_torque"].any()):
+            loads.append((body, self._ext_point_B, self.inputs["ext_force"], self.inputs["ext_torque"]))
+        contact_body, contact_point, contact_force = self._contact
+        if contact_body != BODY_NONE:
+            loads.append((contact_body, contact_point, contact_force, np.zeros(3)))
+        if not loads:
+            return np.zeros(6)
+        g, _ = self.core.loop_jacobian(pose, np.zeros(6))
+        g_u = g[6::3]
+        tips = self._points_B("tips")
+        return sum(projected_wrench(self.robot, pose, g_u, b, p, f, m, tips) for b, p, f, m in loads)
+
+    def _constraint_error(self) -> float:
+        """Largest joint position mismatch (m) over the 6 revolute and 12 spherical joints."""
+        side_b = np.concatenate([self.robot.base_points_B, self._points_B("joints_b")])
+        return float(np.sqrt(((self._points_B("joints_a") - side_b) ** 2).sum(axis=1).max()))
+
+    # ------------------------------------------------------------ get / set
+
+    def _lookup(self, name: str, table: dict) -> tuple[str, slice]:
+        match = _INDEXED.match(name)
+        base, index = (match.group(1), int(match.group(2))) if match else (name, None)
+        if base not in table:
+            raise PlantError(f"{name}: no such plant variable")
+        size = table[base][0]
+        if index is None:
+            return base, slice(0, size)
+        if not 1 <= index <= size:
+            raise PlantError(f"{name}: index out of range 1..{size}")
+        return base, slice(index - 1, index)
+
+    def get(self, name: str) -> float | int | np.ndarray:
+        """An output or input by FMI name: ``"pose[3]"`` (scalar) or ``"pose"`` (array)."""
+        match = _INDEXED.match(name)
+        base = match.group(1) if match else name
+        table, spec = (self.outputs, OUTPUTS) if base in OUTPUTS else (self.inputs, INPUTS)
+        base, where = self._lookup(name, spec)
+        values = table[base][where]
+        if match or spec[base][0] == 1:
+            return values[0].item()
+        return values.copy()
+
+    def set(self, name: str, value) -> None:
+        """Set an input by FMI name (scalar for ``"ext_force[2]"``, array for ``"ext_force"``).
+
+        Raises
+        ------
+        PlantError
+            Unknown name, wrong size, NaN or infinite value, goal ticks outside 0..4095 or
+            not whole, ``ext_body`` outside 0..13.
+        """
+        base, where = self._lookup(name, INPUTS)
+        values = np.atleast_1d(np.asarray(value, dtype=float))
+        if values.shape != (where.stop - where.start,):
+            raise PlantError(f"{name}: expected {where.stop - where.start} values, got {values.size}")
+        if not np.all(np.isfinite(values)):
+            raise PlantError(f"{name}: must be finite, got {value!r}")
+        if INPUTS[base][1] and not np.all(values == np.round(values)):
+            raise PlantError(f"{name}: must be whole numbers, got {value!r}")
+        if base == "dxl_goal_position" and np.any((values < 0) | (values > mx64.REGISTER_MAX)):
+            raise PlantError(f"{name}: goal position register must be in 0..4095, got {value!r}")
+        if base == "ext_body" and np.any((values < BODY_NONE) | (values >= BODY_FIRST_ROD + N_LEGS)):
+            raise PlantError(f"{name}: body index must be 0 (none), 1 (platform), 2..7 (cranks) "
+                             f"or 8..13 (rods), got {value!r}")
+        self.inputs[base][where] = values
