@@ -12,6 +12,7 @@ import sys
 # name -> (module, one line saying what the command produces)
 COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("rss6.bench", "benchmarks: print figures and write --json (core, ...)"),
+    "sweep": ("cosim.sweep.cli", "parameter sweeps and Monte-Carlo studies on Dask: results.csv, report.json, plots"),
 }
 
 
