@@ -13,6 +13,8 @@ import sys
 COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("rss6.bench", "benchmarks: print figures and write --json (core, ...)"),
     "sweep": ("cosim.sweep.cli", "parameter sweeps and Monte-Carlo studies on Dask: results.csv, report.json, plots"),
+    "workspace": ("rss6.workspace", "check the design cylinder: writes workspace.png and workspace.json"),
+    "draw": ("rss6.draw", "draw the robot at a pose: writes a PNG"),
 }
 
 

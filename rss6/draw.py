@@ -1,0 +1,96 @@
+"""`rss6 draw`: a picture of the robot at a pose (PNG), as used in the README."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from controller.core import ControllerCore
+from models.params import RobotParams, load_robot
+
+
+def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """R_BP = Rz(yaw) · Ry(pitch) · Rx(roll) (docs/conventions.md)."""
+    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
+                              np.cos(yaw), np.sin(yaw))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def robot_points_B(robot: RobotParams, pose: np.ndarray) -> dict[str, np.ndarray]:
+    """Motor points, crank tips and platform joints in the base frame for a pose, m.
+
+    The crank angles come from the controller core's IK; the crank tips follow from
+    ``c_i = b_i + l1 (cos θ1 x_m + sin θ1 z_m)``.
+    """
+    q = ControllerCore(robot).ik(pose)
+    crank_angles = q[6::3]
+    frames = robot.motor_frames_B
+    crank_dirs = (np.cos(crank_angles)[:, None] * frames[:, :, 0]
+                  + np.sin(crank_angles)[:, None] * frames[:, :, 2])
+    crank_tips = robot.base_points_B + robot["geometry.crank_length"] * crank_dirs
+    platform_joints = pose[:3] + robot.platform_anchors_P @ rotation_rpy(*pose[3:]).T
+    return {"motors": robot.base_points_B, "crank_tips": crank_tips,
+            "platform_joints": platform_joints, "platform_center": pose[:3]}
+
+
+def draw_robot(robot: RobotParams, pose: np.ndarray, path: Path, title: str | None = None) -> None:
+    """Write a PNG with a 3D view and a top view of the robot at ``pose``."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    points = {name: value * 1e3 for name, value in robot_points_B(robot, pose).items()}
+    figure = plt.figure(figsize=(11, 5))
+    axes_3d = figure.add_subplot(1, 2, 1, projection="3d")
+    axes_top = figure.add_subplot(1, 2, 2)
+    base_radius = 1e3 * (robot["geometry.pair_radius"] + 0.03)
+    circle = np.linspace(0.0, 2.0 * np.pi, 100)
+    axes_3d.plot(base_radius * np.cos(circle), base_radius * np.sin(circle), 0 * circle,
+                 color="0.6")
+    platform_loop = np.vstack([points["platform_joints"], points["platform_joints"][:1]])
+    for axes, project in ((axes_3d, lambda p: p.T), (axes_top, lambda p: p[:, :2].T)):
+        for leg in range(6):
+            crank = np.vstack([points["motors"][leg], points["crank_tips"][leg]])
+            rod = np.vstack([points["crank_tips"][leg], points["platform_joints"][leg]])
+            axes.plot(*project(crank), color="tab:orange", linewidth=4,
+                      label="crank (link 1)" if leg == 0 else None)
+            axes.plot(*project(rod), color="tab:blue", linewidth=2,
+                      label="rod (link 2)" if leg == 0 else None)
+        axes.plot(*project(platform_loop), color="k", linewidth=2, label="platform")
+        axes.scatter(*project(points["motors"]), color="tab:red", s=40, label="MX-64T axis")
+    for leg, motor in enumerate(points["motors"]):
+        axes_top.annotate(f"{leg + 1}", motor[:2], textcoords="offset points", xytext=(6, 6))
+    axes_3d.set_xlabel("x [mm]")
+    axes_3d.set_ylabel("y [mm]")
+    axes_3d.set_zlabel("z [mm]")
+    axes_3d.set_box_aspect((1, 1, 0.9))
+    axes_top.set_aspect("equal")
+    axes_top.set_xlabel("x [mm]")
+    axes_top.set_ylabel("y [mm]")
+    axes_top.set_title("top view, motors numbered")
+    axes_top.legend(loc="lower right", fontsize=8)
+    pose_text = ", ".join(f"{value:.3g}" for value in pose)
+    figure.suptitle(title or f"rss6 6-RSS at pose [{pose_text}] (m, rad)")
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.description = "Draw the robot at a pose; writes a PNG (default out/robot.png)."
+    parser.add_argument("--pose", type=float, nargs=6, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
+                        help="platform pose, m and rad (default: the home pose)")
+    parser.add_argument("--robot", type=Path, help="parameter file (default models/robot.toml)")
+    parser.add_argument("--out", type=Path, default=Path("out/robot.png"), metavar="FILE")
+
+
+def run(args: argparse.Namespace) -> int:
+    robot = load_robot(args.robot)
+    pose = np.asarray(args.pose, dtype=float) if args.pose else robot.home_pose
+    draw_robot(robot, pose, args.out)
+    print(f"wrote {args.out}")
+    return 0
