@@ -11,7 +11,9 @@ import json
 from pathlib import Path
 
 # target -> (module, what it measures)
-BENCHES: dict[str, tuple[str, str]] = {}
+BENCHES: dict[str, tuple[str, str]] = {
+    "sweep": ("cosim.bench_sweep", "sweep engine: 16-run study on 1 and 2 local Dask workers (speed-up, overhead)"),
+}
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

@@ -7,7 +7,7 @@ executes them (in process, or one Dask task per run) and writes the results tabl
 """
 from .design import Run, design_runs, run_sets
 from .runner import StudyResult, run_study
-from .study import Study, StudyError, load_study
+from .study import Study, StudyError, load_study, parse_study
 
 __all__ = ["Run", "Study", "StudyError", "StudyResult", "design_runs", "load_study",
-           "run_sets", "run_study"]
+           "parse_study", "run_sets", "run_study"]
