@@ -68,6 +68,7 @@ class NoState(ControllerCoreError):
 _STATUS_ERRORS = {1: NonFiniteInput, 2: UnreachablePose, 3: JointLimitViolation,
                   4: SingularConfiguration, 5: NoConvergence, 6: BadModel, 7: NoState}
 
+_JOINT_LIMIT_STATUS = 3
 _Vec3 = ctypes.c_double * 3
 _Mat3 = (ctypes.c_double * 3) * 3
 
@@ -245,33 +246,47 @@ class ControllerCore:
         self._data = ctypes.create_string_buffer(self._lib.rss6_data_size())
         self._lib.rss6_data_init(self._data)
 
-    def _call(self, name: str, *arguments, context: str, cond: float = math.inf) -> None:
+    def _call(self, name: str, *arguments, context: str,
+              cond: ctypes.c_double | None = None, accept: tuple[int, ...] = ()) -> None:
+        """Call a core function on the model and workspace; raise its status as an error
+        unless it is OK or one of ``accept``."""
         status = getattr(self._lib, name)(ctypes.byref(self._model), self._data, *arguments)
-        if status == 0:
+        if status == 0 or status in accept:
             return
         leg, joint = ctypes.c_int(), ctypes.c_int()
         self._lib.rss6_data_failure(self._data, ctypes.byref(leg), ctypes.byref(joint))
-        where = ""
+        message = f"{name}: {self._lib.rss6_status_name(status).decode()} at {context}"
         if leg.value >= 0:
-            where = f", leg {leg.value + 1}"
+            message += f", leg {leg.value + 1}"
             if joint.value >= 0:
-                where += f" ({JOINT_NAMES[joint.value]})"
-        status_name = self._lib.rss6_status_name(status).decode()
+                message += f" ({JOINT_NAMES[joint.value]})"
         error = _STATUS_ERRORS.get(status, ControllerCoreError)
-        message = f"{name}: {status_name} at {context}{where}"
         if error is SingularConfiguration:
-            raise SingularConfiguration(f"{message}, cond(scaled G_u) = {cond:.4g}", cond)
+            value = math.inf if cond is None else cond.value
+            if cond is not None:
+                message += (f", cond(scaled G_u) = {value:.4g} > singularity_cond_max "
+                            f"{self._model.singularity_cond_max:g}")
+            raise SingularConfiguration(message, value)
         raise error(message)
 
     @staticmethod
     def _describe(name: str, values: np.ndarray) -> str:
         return f"{name} " + np.array2string(values, precision=6, separator=", ")
 
-    def ik(self, pose) -> np.ndarray:
-        """Spanning-tree coordinates q = γ(y) (24), joint limits checked."""
+    def ik(self, pose, check_limits: bool = True) -> np.ndarray:
+        """Spanning-tree coordinates q = γ(y) (24).
+
+        Parameters
+        ----------
+        pose : array_like, shape (6,)
+        check_limits : bool
+            Raise :class:`JointLimitViolation` when a joint is outside its limits (default);
+            with False the closed-form solution is returned anyway.
+        """
         pose = _vector(pose, 6, "pose")
         q = np.empty(24)
-        self._call("rss6_ik", pose, q, context=self._describe("pose", pose))
+        self._call("rss6_ik", pose, q, context=self._describe("pose", pose),
+                   accept=() if check_limits else (_JOINT_LIMIT_STATUS,))
         return q
 
     def loop_jacobian(self, pose, pose_rate) -> tuple[np.ndarray, np.ndarray]:
@@ -288,12 +303,8 @@ class ControllerCore:
         """Condition number of scaled G_u at a feasible pose; raises if infeasible."""
         pose = _vector(pose, 6, "pose")
         cond = ctypes.c_double(math.inf)
-        status_context = self._describe("pose", pose)
-        try:
-            self._call("rss6_check_pose", pose, ctypes.byref(cond), context=status_context)
-        except SingularConfiguration as error:
-            raise SingularConfiguration(f"{error}, cond(scaled G_u) = {cond.value:.4g}",
-                                        cond.value) from None
+        self._call("rss6_check_pose", pose, ctypes.byref(cond),
+                   context=self._describe("pose", pose), cond=cond)
         return cond.value
 
     def forward_kinematics(self, crank_angles, pose_guess) -> np.ndarray:
@@ -302,7 +313,8 @@ class ControllerCore:
         pose_guess = _vector(pose_guess, 6, "pose_guess")
         pose = np.empty(6)
         self._call("rss6_forward_kinematics", crank_angles, pose_guess, pose,
-                   context=self._describe("crank angles", crank_angles))
+                   context=self._describe("crank angles", crank_angles) + " from "
+                   + self._describe("pose guess", pose_guess))
         return pose
 
     def rnea(self, q, qd, qdd) -> np.ndarray:
@@ -319,12 +331,8 @@ class ControllerCore:
         pose_acc = _vector(pose_acc, 6, "pose_acc")
         u = np.empty(6)
         cond = ctypes.c_double(math.inf)
-        try:
-            self._call("rss6_expected_torques", pose, pose_rate, pose_acc, u,
-                       ctypes.byref(cond), context=self._describe("pose", pose))
-        except SingularConfiguration as error:
-            raise SingularConfiguration(f"{error}, cond(scaled G_u) = {cond.value:.4g}",
-                                        cond.value) from None
+        self._call("rss6_expected_torques", pose, pose_rate, pose_acc, u, ctypes.byref(cond),
+                   context=self._describe("pose", pose), cond=cond)
         return u, cond.value
 
     def estimate_wrench(self, tau_actual, u, pose=None) -> np.ndarray:
