@@ -1,0 +1,237 @@
+"""Rss6Plant.fmu: the Exudyn 6-RSS plant (``models.plant``) as an FMI 2.0 co-simulation slave.
+
+Built by pythonfmu (``fmus/plant/build_fmu.py``, ``make setup``). pythonfmu runs this
+module in the host's interpreter, so it imports the installed ``models`` package. This file
+is plumbing only: FMI variables <-> :class:`models.plant.Rss6PlantSim`. Every error is
+logged with its cause and turned into an error status; nothing raises into the host.
+
+Variables: the plant contract of docs/plant.md (SPEC section 4). FMI 2.0 has units only
+on Real variables; Integer registers carry their unit in the description.
+"""
+from __future__ import annotations
+
+import json
+import traceback
+from xml.etree.ElementTree import Element, SubElement
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+# (base name, size, FMI type, unit per element or one unit, description); unit None = Integer
+_PARAMETERS = [
+    ("substeps", 1, "Integer", None, "Exudyn steps per communication step [1]"),
+    ("obstacle_kind", 1, "Integer", None, "obstacle: 0 none, 1 plane, 2 sphere [1]"),
+    ("obstacle_point", 3, "Real", "m", "plane point or sphere centre in the base frame"),
+    ("obstacle_normal", 3, "Real", "1", "plane normal towards the free side, base frame"),
+    ("obstacle_radius", 1, "Real", "m", "sphere radius"),
+    ("obstacle_stiffness", 1, "Real", "N/m", "penalty contact stiffness"),
+    ("obstacle_damping", 1, "Real", "N.s/m", "penalty contact damping"),
+    ("start_pose", 6, "Real", ["m", "m", "m", "rad", "rad", "rad"],
+     "platform pose at t = 0, [x, y, z, roll, pitch, yaw] in the base frame"),
+]
+_INPUTS = [
+    ("dxl_goal_position", 6, "Integer", None, "servo goal position register [ticks, 0..4095]"),
+    ("ext_force", 3, "Real", "N", "external force on body ext_body, base frame"),
+    ("ext_torque", 3, "Real", "N.m", "external torque on body ext_body, base frame"),
+    ("ext_body", 1, "Integer", None,
+     "body of the external wrench: 0 none, 1 platform, 2..7 cranks 1..6, 8..13 rods 1..6 [1]"),
+    ("ext_point", 3, "Real", "m", "point of the external force in the body frame"),
+]
+_OUTPUTS = [
+    ("dxl_present_position", 6, "Integer", None, "servo present position register [ticks]"),
+    ("dxl_present_speed", 6, "Integer", None,
+     "servo present speed register [0.114 rpm, bit 10 = negative servo sense]"),
+    ("dxl_present_load", 6, "Integer", None,
+     "servo present load register [0.1 % of stall torque, bit 10 = negative servo sense]"),
+    ("dxl_current", 6, "Integer", None, "servo current register [4.5 mA, 2048 = zero]"),
+    ("pose", 6, "Real", ["m", "m", "m", "rad", "rad", "rad"],
+     "true platform pose [x, y, z, roll, pitch, yaw], R = Rz Ry Rx"),
+    ("twist", 6, "Real", ["m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s"],
+     "true platform origin velocity and angular velocity, base frame"),
+    ("joint_angle", 6, "Real", "rad", "true crank angle about -y_m"),
+    ("joint_torque", 6, "Real", "N.m",
+     "true output-shaft torque the motor applies to its crank (about -y_m)"),
+    ("motor_torque", 6, "Real", "N.m",
+     "torque per current times motor current (includes rotor inertia and friction)"),
+    ("applied_wrench", 6, "Real", ["N", "N", "N", "N.m", "N.m", "N.m"],
+     "scenario force and torque as applied, base frame"),
+    ("true_wrench", 6, "Real", ["N", "N", "N", "N.m", "N.m", "N.m"],
+     "scenario wrench plus contact force projected on the platform, [F; E^T m]"),
+    ("contact_point", 3, "Real", "m", "obstacle contact point in the base frame (0 if none)"),
+    ("contact_force", 3, "Real", "N", "obstacle contact force on the robot, base frame"),
+    ("constraint_error", 1, "Real", "m", "largest joint position mismatch"),
+]
+_STRINGS = [
+    ("robot_file", "robot parameter file (TOML); empty: models/robot.toml"),
+    ("robot_overrides", "overrides of the true robot: JSON object or 'key=value;...'"),
+]
+
+
+def parse_overrides(text: str) -> dict:
+    """``'{"a.b": 1}'`` (JSON) or ``'a.b=1; c.d=[1, 2]'`` to a dict of dotted keys.
+
+    Raises
+    ------
+    ValueError
+        The text is neither, naming the offending part.
+    """
+    text = text.strip()
+    if not text:
+        return {}
+    if text.startswith("{"):
+        try:
+            parsed = json.loads(text)
+        except json.JSONDecodeError as error:
+            raise ValueError(f"robot_overrides: not valid JSON: {error}") from None
+        if not isinstance(parsed, dict):
+            raise ValueError("robot_overrides: JSON must be an object of dotted keys")
+        return parsed
+    overrides = {}
+    for item in filter(None, (part.strip() for part in text.split(";"))):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"robot_overrides: '{item}' is not key=value")
+        try:
+            overrides[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            overrides[key.strip()] = value.strip()
+    return overrides
+
+
+def _names(base: str, size: int) -> list[str]:
+    return [base] if size == 1 else [f"{base}[{k}]" for k in range(1, size + 1)]
+
+
+class Rss6Plant(Fmi2Slave):
+    """FMI slave around :class:`models.plant.Rss6PlantSim`."""
+
+    author = "rss6"
+    description = ("6-RSS parallel manipulator with six Dynamixel MX-64T servos: Exudyn "
+                   "multibody plant, servo PID on registers, external wrenches, obstacle")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        from controller.core import ControllerCore   # the host's packages (see module doc)
+        from models import mx64
+        from models.params import load_robot
+        robot = load_robot()
+        home_ticks = mx64.position_register(ControllerCore(robot).ik(robot.home_pose)[6::3],
+                                            mx64.ServoConstants.from_robot(robot))
+        self.values = {
+            "substeps": np.array([1]), "obstacle_kind": np.array([0]),
+            "obstacle_point": np.zeros(3), "obstacle_normal": np.array([0.0, 0.0, 1.0]),
+            "obstacle_radius": np.array([0.05]), "obstacle_stiffness": np.array([2.0e4]),
+            "obstacle_damping": np.array([20.0]), "start_pose": robot.home_pose.copy(),
+            "dxl_goal_position": home_ticks, "ext_force": np.zeros(3),
+            "ext_torque": np.zeros(3), "ext_body": np.array([0]), "ext_point": np.zeros(3),
+        }
+        self.strings = {"robot_file": "", "robot_overrides": ""}
+        self.units: dict[str, str] = {}
+        self.plant = None
+        self.failed = False
+        for table, causality in ((_PARAMETERS, Fmi2Causality.parameter),
+                                 (_INPUTS, Fmi2Causality.input),
+                                 (_OUTPUTS, Fmi2Causality.output)):
+            for base, size, kind, unit, text in table:
+                self._register(base, size, kind, unit, text, causality)
+        for name, text in _STRINGS:
+            self.register_variable(String(
+                name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                description=text, getter=lambda n=name: self.strings[n],
+                setter=lambda value, n=name: self.strings.__setitem__(n, value)))
+
+    def _register(self, base, size, kind, unit, text, causality) -> None:
+        units = unit if isinstance(unit, list) else [unit] * size
+        for index, name in enumerate(_names(base, size)):
+            kwargs = dict(causality=causality, description=text)
+            if causality == Fmi2Causality.parameter:
+                kwargs["variability"] = Fmi2Variability.fixed
+            elif causality == Fmi2Causality.output:
+                kwargs.update(variability=Fmi2Variability.discrete if kind == "Integer"
+                              else Fmi2Variability.continuous, initial=Fmi2Initial.exact)
+            else:
+                kwargs["variability"] = Fmi2Variability.discrete if kind == "Integer" \
+                    else Fmi2Variability.continuous
+            if causality == Fmi2Causality.output:
+                kwargs["getter"] = lambda b=base, i=index: self._output(b, i)
+            else:
+                kwargs["getter"] = lambda b=base, i=index: self.values[b][i].item()
+                kwargs["setter"] = lambda value, b=base, i=index, n=name: self._set(b, i, n, value)
+            self.register_variable(Integer(name, **kwargs) if kind == "Integer"
+                                   else Real(name, **kwargs))
+            if kind == "Real":
+                self.units[name] = units[index]
+
+    # ------------------------------------------------------------ modelDescription units
+
+    def to_xml(self, model_options=dict()) -> Element:
+        """pythonfmu's description plus units on every Real and their UnitDefinitions."""
+        root = super().to_xml(model_options)
+        for variable in root.iter("ScalarVariable"):
+            real = variable.find("Real")
+            if real is not None:
+                real.set("unit", self.units[variable.get("name")])
+        definitions = Element("UnitDefinitions")
+        for unit in sorted(set(self.units.values())):
+            SubElement(definitions, "Unit", attrib={"name": unit})
+        position = list(root).index(root.find("CoSimulation")) + 1
+        root.insert(position, definitions)
+        return root
+
+    # ------------------------------------------------------------ plumbing
+
+    def _fail(self, message: str) -> None:
+        self.log(message, status=Fmi2Status.error, category="logStatusError")
+        self.failed = True
+
+    def _output(self, base: str, index: int):
+        if self.plant is None:
+            return 0
+        return self.plant.outputs[base][index].item()
+
+    def _set(self, base: str, index: int, name: str, value) -> None:
+        if self.plant is not None and base in self.plant.inputs:
+            try:
+                self.plant.set(name, value)
+            except Exception as error:   # a bad input must never reach the host as a crash
+                self._fail(str(error))
+                return
+        self.values[base][index] = value
+
+    def exit_initialization_mode(self):
+        try:
+            from models.params import load_robot
+            from models.plant import Obstacle, Rss6PlantSim
+            robot = load_robot(self.strings["robot_file"] or None,
+                               parse_overrides(self.strings["robot_overrides"]))
+            kind = int(self.values["obstacle_kind"][0])
+            if kind not in (0, 1, 2):
+                raise ValueError(f"obstacle_kind: must be 0, 1 or 2, got {kind}")
+            obstacle = Obstacle(kind=("none", "plane", "sphere")[kind],
+                                point_B=self.values["obstacle_point"].copy(),
+                                normal_B=self.values["obstacle_normal"].copy(),
+                                radius_m=float(self.values["obstacle_radius"][0]),
+                                stiffness_N_per_m=float(self.values["obstacle_stiffness"][0]),
+                                damping_Ns_per_m=float(self.values["obstacle_damping"][0]))
+            plant = Rss6PlantSim(robot, substeps=int(self.values["substeps"][0]),
+                                 obstacle=obstacle)
+            plant.setup(self.values["start_pose"])
+            for base in ("ext_force", "ext_torque", "ext_body", "ext_point"):
+                plant.set(base, self.values[base])
+            self.plant = plant
+        except Exception as error:
+            self._fail(f"initialisation failed: {error}")
+            raise
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self.failed or self.plant is None:
+            self._fail("do_step: the plant is not initialised or an earlier call failed")
+            return False
+        try:
+            self.plant.do_step(current_time, step_size)
+        except Exception as error:
+            self._fail(f"do_step at t = {current_time}: {error}")
+            self.log(traceback.format_exc(), status=Fmi2Status.error, category="logStatusError")
+            return False
+        return True
