@@ -103,13 +103,22 @@ class FixedStepAlgorithm:
     kind : {"gauss-seidel", "jacobi"}
     order : sequence of str, optional
         Causal order of the components (default: the order they were added).
+    initial_outputs : {"initialised", "zero"}
+        What connected inputs see before a source's first step: its outputs after
+        initialisation (default), or zero, as ``fmpy.ssp.simulate_ssp`` does (for
+        cross-checks against it).
     """
 
-    def __init__(self, kind: str = "gauss-seidel", order: Sequence[str] | None = None):
+    def __init__(self, kind: str = "gauss-seidel", order: Sequence[str] | None = None,
+                 initial_outputs: str = "initialised"):
         if kind not in ALGORITHMS:
             raise ValueError(f"unknown algorithm {kind!r}; expected one of {ALGORITHMS}")
+        if initial_outputs not in ("initialised", "zero"):
+            raise ValueError(f"initial_outputs must be 'initialised' or 'zero', "
+                             f"got {initial_outputs!r}")
         self.kind = kind
         self.order = list(order) if order is not None else None
+        self.initial_outputs = initial_outputs
 
     def arrange(self, bindings: dict[str, _Binding]) -> list[_Binding]:
         """The bindings in stepping order."""
@@ -293,6 +302,8 @@ class Execution:
                 binding.slave.start()
                 if binding.output_group is not None:
                     binding.output_values = binding.slave.get(binding.output_group)
+                    if algorithm.initial_outputs == "zero":
+                        binding.output_values = [type(v)(0) for v in binding.output_values]
                 if binding.input_group is not None:
                     binding.input_values = binding.slave.get(binding.input_group)
             accessors = self._accessors(columns)

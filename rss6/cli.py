@@ -15,6 +15,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("cosim.sweep.cli", "parameter sweeps and Monte-Carlo studies on Dask: results.csv, report.json, plots"),
     "workspace": ("rss6.workspace", "check the design cylinder: writes workspace.png and workspace.json"),
     "draw": ("rss6.draw", "draw the robot at a pose: writes a PNG"),
+    "run": ("cosim.cmd_run", "run a scenario: DIR/summary.json, results.csv/.npy and PNG plots"),
+    "compare": ("cosim.cmd_compare", "compare a result with a reference, per-signal tolerances"),
+    "scenarios": ("cosim.cmd_scenarios", "list the committed scenarios, one line each"),
 }
 
 

@@ -165,3 +165,16 @@ def test_realtime_mode_paces_and_counts_overruns():
     ex.add_slave(slow)
     report = ex.run(3, realtime=True)
     assert report.overruns >= 2 and report.max_lateness_s > 0.02
+
+
+def test_zero_initial_outputs_as_fmpy_ssp_does():
+    def run(initial_outputs):
+        ex = Execution(0.5)
+        ex.add_slave(MockSlave("a", outputs={"y": 7.0}, step=lambda t, dt, u: {"y": 7.0}))
+        ex.add_slave(copy_slave("b"))
+        ex.connect("a.y", "b.u")
+        ex.record(["b.y"])
+        return ex.run(2, FixedStepAlgorithm("jacobi", initial_outputs=initial_outputs)).results
+
+    assert_allclose(run("zero")["b.y"], [0.0, 0.0, 7.0])
+    assert_allclose(run("initialised")["b.y"], [0.0, 7.0, 7.0])

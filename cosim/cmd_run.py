@@ -1,0 +1,50 @@
+"""`rss6 run SCENARIO [--out DIR] [--swap ROLE=PATH.fmu] [--set NAME=VALUE]`."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from cosim.errors import CosimError
+from cosim.paths import resolve_scenario
+
+
+def _pairs(values: list[str], option: str) -> dict[str, str]:
+    pairs = {}
+    for item in values:
+        name, eq, value = item.partition("=")
+        if not eq or not name:
+            raise SystemExit(f"rss6 run: {option} {item!r}: expected NAME=VALUE")
+        pairs[name] = value
+    return pairs
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="scenario name (see `rss6 scenarios`) or TOML path")
+    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+                        help="output folder (default out/<scenario>)")
+    parser.add_argument("--swap", action="append", default=[], metavar="ROLE=PATH.fmu",
+                        help="replace a component's FMU (checked against its role's contract)")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="set component.parameter (or scenario.stop_time_s)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from cosim.runner import run_scenario
+
+    path = resolve_scenario(args.scenario)
+    out = args.out if args.out is not None else Path("out") / path.stem
+    swaps = {k: Path(v) for k, v in _pairs(args.swap, "--swap").items()}
+    try:
+        summary = run_scenario(path, out, _pairs(args.set, "--set"), swaps,
+                               progress=not args.no_progress)
+    except CosimError as error:
+        print(f"rss6 run: {error}", file=sys.stderr)
+        return 1
+    for key, value in summary.items():
+        if isinstance(value, (int, float, bool, str)) and key != "description":
+            print(f"{key:<26} {value:.6g}" if isinstance(value, float) and not isinstance(value, bool)
+                  else f"{key:<26} {value}")
+    print(f"results, summary.json and plots in {out}/")
+    return 0 if summary.get("passed", True) else 2

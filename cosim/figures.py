@@ -1,0 +1,134 @@
+"""Pass figures of the scenarios (SPEC section 6), computed from a run's results.
+
+A scenario's ``[figures]`` table names the ``kind`` and its options; `compute_figures`
+returns the figures and ``passed``. Every kind is a pure function of the results array.
+Signals are read by their system names (``plant.pose[1]``, ``controller.pose_cmd[1]``, ...),
+so the scenario must record them.
+"""
+from __future__ import annotations
+
+from typing import Callable, Mapping
+
+import numpy as np
+
+# SPEC section 6 goals
+TRACKING_RMS_PCT_MAX = 0.5
+ID_RMS_DIFF_PCT_MAX = 2.0
+WRENCH_MAX_ERROR_PCT_MAX = 1.0
+DETECT_MS_MAX = 20.0
+STOP_MS_MAX = 100.0
+DIRECTION_ERROR_DEG_MAX = 10.0
+RETURN_ERROR_MM_MAX = 1.0
+
+LEGS = range(1, 7)
+
+
+def _columns(results: np.ndarray, base: str, indices) -> np.ndarray:
+    """Columns ``base[i]`` for i in `indices`, stacked as (n_rows, len(indices))."""
+    missing = [f"{base}[{i}]" for i in indices if f"{base}[{i}]" not in results.dtype.names]
+    if missing:
+        raise KeyError(f"figures need the recorded signal(s) {', '.join(missing)}")
+    return np.column_stack([results[f"{base}[{i}]"].astype(float) for i in indices])
+
+
+def _after(results: np.ndarray, t_s: float) -> np.ndarray:
+    return results["time"] >= t_s - 1e-12
+
+
+def tracking(results: np.ndarray, amplitude_m: float, settle_s: float = 0.0) -> dict:
+    """RMS of the task-space position error |pose - pose_cmd| after `settle_s`, in % of
+    `amplitude_m` (SPEC: track_circle, track_heave)."""
+    keep = _after(results, settle_s)
+    cmd = _columns(results, "controller.pose_cmd", (1, 2, 3))[keep]
+    actual = _columns(results, "plant.pose", (1, 2, 3))[keep]
+    error_m = np.linalg.norm(actual - cmd, axis=1)
+    rms_pct = 100.0 * float(np.sqrt(np.mean(error_m**2))) / amplitude_m
+    return {"rms_error_pct": rms_pct, "max_error_mm": 1e3 * float(np.max(error_m)),
+            "passed": bool(rms_pct <= TRACKING_RMS_PCT_MAX)}
+
+
+def id_check(results: np.ndarray, settle_s: float = 0.0) -> dict:
+    """RMS of the controller's expected minus the plant's true joint torques after
+    `settle_s`, in % of the true torques' peak (SPEC: id_check)."""
+    keep = _after(results, settle_s)
+    expected = _columns(results, "controller.tau_expected", LEGS)[keep]
+    true = _columns(results, "plant.joint_torque", LEGS)[keep]
+    peak = float(np.max(np.abs(true)))
+    rms_pct = 100.0 * float(np.sqrt(np.mean((expected - true) ** 2))) / peak
+    return {"rms_diff_pct": rms_pct, "true_torque_peak_Nm": peak,
+            "passed": bool(rms_pct <= ID_RMS_DIFF_PCT_MAX)}
+
+
+def wrench_static(results: np.ndarray, settle_s: float = 0.0,
+                  max_error_pct_allowed: float = WRENCH_MAX_ERROR_PCT_MAX) -> dict:
+    """Largest |wrench_est - true_wrench| (force part) after `settle_s`, in % of the largest
+    true force (SPEC: wrench_static)."""
+    keep = _after(results, settle_s)
+    estimate = _columns(results, "controller.wrench_est", (1, 2, 3))[keep]
+    true = _columns(results, "plant.true_wrench", (1, 2, 3))[keep]
+    scale = float(np.max(np.linalg.norm(true, axis=1)))
+    error_pct = 100.0 * float(np.max(np.linalg.norm(estimate - true, axis=1))) / scale
+    return {"max_error_pct": error_pct, "true_force_peak_N": scale,
+            "passed": bool(error_pct <= max_error_pct_allowed)}
+
+
+def collision(results: np.ndarray, onset_s: float, tracking_mode: int = 0,
+              rest_speed_m_s: float = 1e-3) -> dict:
+    """Detection delay (mode leaves `tracking_mode`) and time to rest (platform speed below
+    `rest_speed_m_s` from then on) after the force onset, ms (SPEC: collision)."""
+    t = results["time"]
+    mode = results["controller.mode"].astype(int)
+    after = t >= onset_s - 1e-12
+    detected = np.flatnonzero(after & (mode != tracking_mode))
+    detect_ms = 1e3 * (t[detected[0]] - onset_s) if detected.size else float("inf")
+    position = _columns(results, "plant.pose", (1, 2, 3))
+    speed = np.linalg.norm(np.gradient(position, t, axis=0), axis=1)
+    moving = np.flatnonzero(after & (speed > rest_speed_m_s))
+    if not detected.size:
+        stop_ms = float("inf")
+    elif moving.size == 0:
+        stop_ms = 0.0
+    elif moving[-1] + 1 < len(t):
+        stop_ms = 1e3 * (t[moving[-1] + 1] - onset_s)
+    else:
+        stop_ms = float("inf")
+    return {"detect_ms": float(detect_ms), "stop_ms": float(stop_ms),
+            "passed": bool(detect_ms <= DETECT_MS_MAX and stop_ms <= STOP_MS_MAX)}
+
+
+def comply(results: np.ndarray, force_on_s: float, force_off_s: float, force_N: list,
+           settle_s: float = 0.0) -> dict:
+    """Angle between the contact point's motion while pushed and the force, and the
+    platform's distance from its start pose at the end of the run (SPEC: comply_*)."""
+    t = results["time"]
+    contact = _columns(results, "plant.contact_point", (1, 2, 3))
+    position = _columns(results, "plant.pose", (1, 2, 3))
+    start = int(np.searchsorted(t, force_on_s))
+    end = int(np.searchsorted(t, force_off_s)) - 1
+    moved = contact[end] - contact[start]
+    force = np.asarray(force_N, dtype=float)
+    cosine = float(moved @ force / (np.linalg.norm(moved) * np.linalg.norm(force) + 1e-300))
+    direction_deg = float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
+    return_mm = 1e3 * float(np.linalg.norm(position[-1] - position[start]))
+    return {"direction_error_deg": direction_deg, "return_error_mm": return_mm,
+            "moved_mm": 1e3 * float(np.linalg.norm(moved)),
+            "passed": bool(direction_deg <= DIRECTION_ERROR_DEG_MAX
+                           and return_mm <= RETURN_ERROR_MM_MAX)}
+
+
+FIGURES: dict[str, Callable[..., dict]] = {
+    "tracking": tracking, "id_check": id_check, "wrench_static": wrench_static,
+    "collision": collision, "comply": comply,
+}
+
+
+def compute_figures(options: Mapping[str, object], results: np.ndarray) -> dict:
+    """Figures of kind ``options["kind"]`` with the other options; ``{}`` without a kind."""
+    options = dict(options)
+    kind = options.pop("kind", None)
+    options.pop("plots", None)
+    if kind is None:
+        return {}
+    if kind not in FIGURES:
+        raise KeyError(f"figures kind {kind!r} unknown; kinds: {', '.join(FIGURES)}")
+    return FIGURES[kind](results, **options)

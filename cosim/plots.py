@@ -1,0 +1,161 @@
+"""PNG plots of a run, after the paper's figures 5-10, chosen by the scenario's figures kind.
+
+Headless (Agg). Each function draws from the results array and returns the files written.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _has(results, *names) -> bool:
+    return all(n in results.dtype.names for n in names)
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _pyplot().close(fig)
+    return path
+
+
+def path_plot(results, out_dir: Path) -> list[Path]:
+    """Commanded vs tracked platform path (paper fig. 5-6): x-y plane and z over time."""
+    if not _has(results, "plant.pose[1]", "controller.pose_cmd[1]"):
+        return []
+    plt = _pyplot()
+    fig, (ax_xy, ax_z) = plt.subplots(1, 2, figsize=(10, 4.5))
+    ax_xy.plot(1e3 * results["controller.pose_cmd[1]"], 1e3 * results["controller.pose_cmd[2]"],
+               "--", label="commanded")
+    ax_xy.plot(1e3 * results["plant.pose[1]"], 1e3 * results["plant.pose[2]"], label="tracked")
+    ax_xy.set(xlabel="x_B [mm]", ylabel="y_B [mm]", title="platform path", aspect="equal")
+    ax_xy.legend()
+    ax_z.plot(results["time"], 1e3 * results["controller.pose_cmd[3]"], "--", label="commanded")
+    ax_z.plot(results["time"], 1e3 * results["plant.pose[3]"], label="tracked")
+    ax_z.set(xlabel="t [s]", ylabel="z_B [mm]", title="height")
+    ax_z.legend()
+    return [_save(fig, out_dir / "path.png")]
+
+
+def torque_plot(results, out_dir: Path) -> list[Path]:
+    """Expected (controller) vs actual (plant) joint torques per leg (paper fig. 7)."""
+    if not _has(results, "controller.tau_expected[1]", "plant.joint_torque[1]"):
+        return []
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
+    for leg, ax in enumerate(axes.flat, 1):
+        ax.plot(results["time"], results[f"controller.tau_expected[{leg}]"], "--", label="expected")
+        ax.plot(results["time"], results[f"plant.joint_torque[{leg}]"], label="true")
+        ax.set(ylabel=f"τ{leg} [N·m]")
+    axes[0, 0].legend()
+    for ax in axes[-1]:
+        ax.set(xlabel="t [s]")
+    return [_save(fig, out_dir / "torques.png")]
+
+
+def wrench_plot(results, out_dir: Path) -> list[Path]:
+    """Estimated vs true platform wrench (paper fig. 8), forces and moments."""
+    if not _has(results, "controller.wrench_est[1]", "plant.true_wrench[1]"):
+        return []
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 3, figsize=(11, 6), sharex=True)
+    labels = ["F_x [N]", "F_y [N]", "F_z [N]", "m_x [N·m]", "m_y [N·m]", "m_z [N·m]"]
+    for i, ax in enumerate(axes.flat, 1):
+        ax.plot(results["time"], results[f"plant.true_wrench[{i}]"], label="true")
+        ax.plot(results["time"], results[f"controller.wrench_est[{i}]"], "--", label="estimated")
+        ax.set(ylabel=labels[i - 1])
+    axes[0, 0].legend()
+    return [_save(fig, out_dir / "wrench.png")]
+
+
+def stages_plot(results, out_dir: Path) -> list[Path]:
+    """The stages of a compliant motion (paper fig. 9): mode, force, displacement."""
+    if not _has(results, "controller.mode", "plant.pose[1]"):
+        return []
+    plt = _pyplot()
+    fig, (ax_mode, ax_force, ax_pos) = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    t = results["time"]
+    ax_mode.step(t, results["controller.mode"], where="post")
+    ax_mode.set(ylabel="mode", yticks=[0, 1, 2, 3, 4],
+                yticklabels=["TRACKING", "COLLISION_STOP", "COMPLIANT", "RECOVERING", "FAULT"])
+    for i, axis in enumerate("xyz", 1):
+        if _has(results, f"plant.true_wrench[{i}]"):
+            ax_force.plot(t, results[f"plant.true_wrench[{i}]"], label=f"F_{axis} true")
+        if _has(results, f"controller.wrench_est[{i}]"):
+            ax_force.plot(t, results[f"controller.wrench_est[{i}]"], "--", label=f"F_{axis} est.")
+        ax_pos.plot(t, 1e3 * (results[f"plant.pose[{i}]"] - results[f"plant.pose[{i}]"][0]),
+                    label=axis)
+    ax_force.set(ylabel="force [N]")
+    ax_force.legend(ncol=3, fontsize="small")
+    ax_pos.set(xlabel="t [s]", ylabel="displacement [mm]")
+    ax_pos.legend()
+    return [_save(fig, out_dir / "stages.png")]
+
+
+def contact_plot(results, out_dir: Path) -> list[Path]:
+    """Path of the contact point against the applied force direction (paper fig. 10)."""
+    if not _has(results, "plant.contact_point[1]", "plant.ext_force[1]"):
+        return []
+    plt = _pyplot()
+    contact = np.column_stack([results[f"plant.contact_point[{i}]"] for i in (1, 2, 3)])
+    force = np.column_stack([results[f"plant.ext_force[{i}]"] for i in (1, 2, 3)])
+    moved = 1e3 * (contact - contact[0])
+    fig, ax = plt.subplots(figsize=(6, 6))
+    ax.plot(moved[:, 0], moved[:, 1], label="contact point path")
+    peak = int(np.argmax(np.linalg.norm(force, axis=1)))
+    if np.linalg.norm(force[peak]) > 0.0:
+        direction = force[peak] / np.linalg.norm(force[peak]) * max(1.0, np.abs(moved).max())
+        ax.annotate("", xy=(direction[0], direction[1]), xytext=(0, 0),
+                    arrowprops={"arrowstyle": "->", "color": "red"})
+        ax.plot([], [], color="red", label="force direction")
+    ax.set(xlabel="Δx_B [mm]", ylabel="Δy_B [mm]", aspect="equal", title="contact point vs force")
+    ax.legend()
+    return [_save(fig, out_dir / "contact.png")]
+
+
+def signals_plot(results, out_dir: Path) -> list[Path]:
+    """Every recorded signal over time, one panel per component (any scenario)."""
+    plt = _pyplot()
+    names = [n for n in results.dtype.names if n != "time"]
+    components = sorted({n.split(".")[0] for n in names})
+    if not components:
+        return []
+    fig, axes = plt.subplots(len(components), 1, figsize=(9, 2.6 * len(components)),
+                             sharex=True, squeeze=False)
+    for ax, component in zip(axes[:, 0], components):
+        for name in names:
+            if name.startswith(component + "."):
+                ax.plot(results["time"], results[name].astype(float), label=name.split(".", 1)[1])
+        ax.set(ylabel=component)
+        ax.legend(fontsize="x-small", ncol=4)
+    axes[-1, 0].set(xlabel="t [s]")
+    return [_save(fig, out_dir / "signals.png")]
+
+
+PLOTS_BY_KIND = {
+    "tracking": (path_plot,),
+    "id_check": (torque_plot, path_plot),
+    "wrench_static": (wrench_plot,),
+    "collision": (stages_plot, path_plot),
+    "comply": (stages_plot, contact_plot),
+}
+
+
+def make_plots(figures: Mapping[str, object], results: np.ndarray, out_dir: Path) -> list[Path]:
+    """All plots for the scenario's figures kind, plus the all-signals plot."""
+    out_dir = Path(out_dir)
+    written = signals_plot(results, out_dir)
+    for plot in PLOTS_BY_KIND.get(str(figures.get("kind")), ()):
+        written += plot(results, out_dir)
+    return written

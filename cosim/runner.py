@@ -1,0 +1,236 @@
+"""Run a scenario end to end: load, check contracts, build the execution, run, write, report.
+
+`run_scenario` is the public entry point (also used by the sweep engine). Output folder
+layout: ``summary.json``, ``results.csv``, ``results.npy`` and ``*.png`` plots.
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import tempfile
+import time as wallclock
+from fractions import Fraction
+from pathlib import Path
+from typing import Mapping
+
+from cosim.contracts import CONTRACTS, check_contract
+from cosim.errors import ContractError, ScenarioError, SimulationError
+from cosim.execution import Execution, FixedStepAlgorithm, RunReport, split_name
+from cosim.results import write_csv, write_npy
+from cosim.scenario import Scenario, apply_overrides, load_scenario
+from cosim.signals import make_signal
+from cosim.slave import FmuSlave
+from cosim.ssd import SystemStructure, read_ssd
+
+
+def base_step(steps_s: Mapping[str, float]) -> tuple[float, dict[str, int]]:
+    """The largest base step of which every step is an integer multiple, and the multiples.
+
+    Steps are taken as exact fractions of a nanosecond grid, so 0.002 and 0.001 give 0.001
+    with multiples 2 and 1.
+    """
+    fractions = {name: Fraction(round(step * 1e9), 10**9) for name, step in steps_s.items()}
+    numerator = math.gcd(*(f.numerator * (10**9 // f.denominator) for f in fractions.values()))
+    base = Fraction(numerator, 10**9)
+    return float(base), {name: int(f / base) for name, f in fractions.items()}
+
+
+def component_sources(scenario: Scenario, system: SystemStructure) -> dict[str, Path]:
+    """FMU path per component: the scenario's swap, or the `.ssd` source."""
+    unknown = sorted(set(scenario.components) - set(system.components))
+    if unknown:
+        raise ScenarioError(f"{scenario.path}: components.{unknown[0]}: no such component in "
+                            f"{system.path} (components: {', '.join(system.components)})")
+    sources = {}
+    for name, spec in system.components.items():
+        source = Path(scenario.components.get(name, {}).get("source", spec.source))
+        if not source.is_file():
+            raise ScenarioError(f"component {name}: FMU {source} does not exist "
+                                "(run `make setup` to build the FMUs)")
+        sources[name] = source
+    return sources
+
+
+def component_steps(scenario: Scenario, system: SystemStructure) -> dict[str, float]:
+    """Communication step per component: scenario override, else the `.ssd` annotation."""
+    steps = {}
+    for name, spec in system.components.items():
+        step = scenario.components.get(name, {}).get("step_s", spec.step_s)
+        if step is None:
+            raise ScenarioError(f"{scenario.path}: components.{name}.step_s: missing, and "
+                                f"{system.path} gives no rss6:Step for {name}")
+        steps[name] = float(step)
+    return steps
+
+
+def contract_problems(slaves: Mapping[str, FmuSlave], system: SystemStructure) -> list[str]:
+    """Contract and wiring problems of every component, each line naming component and FMU."""
+    problems = []
+    for name, slave in slaves.items():
+        where = f"{name} ({slave.fmu_path.name})"
+        if name in CONTRACTS:
+            problems += [f"{where}: {p}" for p in check_contract(name, slave.variables())]
+    for connection in system.connections:
+        for end, causality in ((connection.source, "output"), (connection.target, "input")):
+            component, variable = split_name(end)
+            info = slaves[component].variables().get(variable)
+            line = f"{component} ({slaves[component].fmu_path.name}): connection {connection.source} -> {connection.target}"
+            if info is None:
+                problems.append(f"{line}: no variable {variable}")
+            elif info.causality != causality:
+                problems.append(f"{line}: {variable} has causality {info.causality}, "
+                                f"expected {causality}")
+    return sorted(set(problems), key=problems.index)
+
+
+def _parameters(scenario: Scenario, system: SystemStructure, slaves) -> dict[str, dict]:
+    parameters = {name: dict(spec.parameters) for name, spec in system.components.items()}
+    for key, value in scenario.parameters.items():
+        component, variable = split_name(key)
+        if component not in slaves:
+            raise ScenarioError(f"{scenario.path}: parameters.{key}: no component {component!r}")
+        if variable not in slaves[component].variables():
+            raise ScenarioError(f"parameter {key}: {component} "
+                                f"({slaves[component].fmu_path.name}) has no variable {variable!r}")
+        parameters[component][variable] = json.dumps(value) if isinstance(value, (dict, list)) else value
+    return parameters
+
+
+def build_execution(scenario: Scenario, system: SystemStructure,
+                    slaves: Mapping[str, FmuSlave]) -> tuple[Execution, int, FixedStepAlgorithm]:
+    """Wire `slaves` per `system` and `scenario` into an execution; return it, the stop tick
+    and the algorithm."""
+    steps = component_steps(scenario, system)
+    base_s, multiples = base_step(steps)
+    stop_tick = round(scenario.stop_time_s / base_s)
+    if abs(stop_tick * base_s - scenario.stop_time_s) > 1e-9:
+        raise ScenarioError(f"{scenario.path}: stop_time_s {scenario.stop_time_s} is not a "
+                            f"multiple of the base step {base_s}")
+    execution = Execution(base_s)
+    parameters = _parameters(scenario, system, slaves)
+    for name, slave in slaves.items():
+        execution.add_slave(slave, multiples[name], parameters[name])
+    for connection in system.connections:
+        execution.connect(connection.source, connection.target, connection.factor,
+                          connection.offset)
+    by_target: dict[str, list] = {}
+    for spec in scenario.signals:
+        by_target.setdefault(spec["target"], []).append(make_signal(spec))
+    try:
+        for target, functions in by_target.items():
+            execution.add_signal(target, functions)
+        every = max(multiples.values())
+        if scenario.record_interval_s is not None:
+            every = max(1, round(scenario.record_interval_s / base_s))
+        execution.record(scenario.record, every_ticks=every)
+    except (KeyError, ValueError) as error:
+        raise ScenarioError(f"{scenario.path}: {error.args[0] if error.args else error}") from error
+    algorithm = FixedStepAlgorithm(scenario.algorithm, scenario.order)
+    return execution, stop_tick, algorithm
+
+
+def progress_bar(stream=sys.stderr):
+    """A progress callback ``(tick, stop_tick)`` drawing one updating line on `stream`."""
+    started = wallclock.perf_counter()
+    last_drawn = [-1.0]
+
+    def show(tick: int, stop_tick: int) -> None:
+        elapsed = wallclock.perf_counter() - started
+        if elapsed - last_drawn[0] < 0.25 and tick < stop_tick:
+            return
+        last_drawn[0] = elapsed
+        fraction = tick / stop_tick
+        left = elapsed / fraction - elapsed if fraction > 0 else float("nan")
+        bar = "#" * int(30 * fraction)
+        stream.write(f"\r[{bar:<30}] {100 * fraction:5.1f} %  {elapsed:6.1f} s, ~{left:5.1f} s left")
+        if tick >= stop_tick:
+            stream.write("\n")
+        stream.flush()
+
+    return show
+
+
+def _write_results(results, out_dir: Path) -> Path:
+    write_npy(results, out_dir / "results.npy")
+    return write_csv(results, out_dir / "results.csv")
+
+
+def summarize(scenario: Scenario, report: RunReport, steps_s: Mapping[str, float]) -> dict:
+    """The run's summary: scenario, timing figures and the scenario's pass figures."""
+    from cosim.figures import compute_figures
+
+    in_steps = sum(report.step_wall_time_s.values())
+    summary = {
+        "scenario": scenario.name,
+        "description": scenario.description,
+        "stop_time_s": scenario.stop_time_s,
+        "algorithm": scenario.algorithm,
+        "steps_s": dict(steps_s),
+        "ticks": report.ticks,
+        "wall_time_s": report.wall_time_s,
+        "realtime_factor": scenario.stop_time_s / report.wall_time_s if report.wall_time_s else None,
+        "master_overhead_fraction": (1.0 - in_steps / report.wall_time_s
+                                     if report.wall_time_s else None),
+        "step_wall_time_s": report.step_wall_time_s,
+    }
+    if scenario.realtime:
+        summary["overruns"] = report.overruns
+        summary["max_lateness_s"] = report.max_lateness_s
+    summary.update(compute_figures(scenario.figures, report.results))
+    return summary
+
+
+def run_scenario(scenario: str | Path, out_dir: Path | None = None,
+                 sets: Mapping[str, str] | None = None, swaps: Mapping[str, Path] | None = None,
+                 progress: bool = False) -> dict:
+    """Run the scenario file `scenario` and return its summary.
+
+    Parameters
+    ----------
+    scenario : path of the scenario TOML
+    out_dir : folder for summary.json, results.csv/.npy and plots (None: nothing written)
+    sets : ``component.parameter`` -> value (or ``scenario.stop_time_s`` -> value)
+    swaps : role -> FMU path
+    progress : draw a progress bar on stderr
+
+    Raises
+    ------
+    ScenarioError
+        Malformed scenario or system, unknown names, missing FMU.
+    ContractError
+        A component fails its role's contract (all problems listed); nothing was stepped.
+    SimulationError
+        A component failed mid-run; results so far are written (``results_path``), to
+        `out_dir` or, without one, to a fresh temporary folder.
+    """
+    loaded = apply_overrides(load_scenario(scenario), sets, swaps)
+    system = read_ssd(loaded.system)
+    sources = component_sources(loaded, system)
+    slaves = {name: FmuSlave(name, path) for name, path in sources.items()}
+    problems = contract_problems(slaves, system)
+    if problems:
+        raise ContractError(f"scenario {loaded.name}: components refused before the first step",
+                            problems)
+    execution, stop_tick, algorithm = build_execution(loaded, system, slaves)
+    out = Path(out_dir) if out_dir is not None else None
+    try:
+        report = execution.run(stop_tick, algorithm, realtime=loaded.realtime,
+                               progress=progress_bar() if progress else None)
+    except SimulationError as error:
+        target = out if out is not None else Path(tempfile.mkdtemp(prefix="rss6-failed-"))
+        target.mkdir(parents=True, exist_ok=True)
+        path = _write_results(error.results, target)
+        failed = error.with_results_path(path)
+        (target / "summary.json").write_text(json.dumps(
+            {"scenario": loaded.name, "error": str(failed), "component": error.component,
+             "step": error.step, "time_s": error.time_s, "passed": False}, indent=2) + "\n")
+        raise failed from error
+    summary = summarize(loaded, report, component_steps(loaded, system))
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        _write_results(report.results, out)
+        from cosim.plots import make_plots
+        summary["plots"] = [str(p) for p in make_plots(loaded.figures, report.results, out)]
+        (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    return summary

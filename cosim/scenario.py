@@ -1,0 +1,215 @@
+"""Scenario files: a TOML that names an `.ssd` system and says how to run it.
+
+Keys (every path relative to the scenario file; times in s)::
+
+    description = "one line for `rss6 scenarios`"
+    system = "system.ssd"
+    stop_time_s = 10.0
+    algorithm = "gauss-seidel"            # or "jacobi"
+    order = ["controller", "bus", "plant"]  # causal order (default: the .ssd's order)
+    realtime = false                      # pace to the wall clock, report overruns
+    [components.plant]                    # per component, all optional
+    source = "../fmus/build/Rss6Plant.fmu"  # swap by path
+    step_s = 0.001                        # overrides the .ssd's step annotation
+    [parameters]                          # start values, "component.variable" = value
+    "controller.K_x" = 200.0
+    [[signals]]                           # input signals (cosim.signals for the kinds)
+    target = "plant.ext_force[1]"
+    kind = "pulse"
+    start_s = 1.0
+    width_s = 0.05
+    amplitude = 5.0
+    [record]
+    interval_s = 0.01
+    signals = ["plant.pose[1]", "controller.pose_cmd[1]"]
+    [figures]                             # which pass figures to compute (cosim.figures)
+    kind = "tracking"
+    [compare]                             # regression tolerances against the reference
+    default_abs = 1e-6
+    signals = { "plant.pose[1]" = 1e-5 }
+
+`apply_overrides` applies ``--set`` (``component.parameter=value``, or ``scenario.stop_time_s``
+and the other top-level keys) and ``--swap`` (``role=path.fmu``).
+"""
+from __future__ import annotations
+
+import copy
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping
+
+from cosim.errors import ScenarioError
+from cosim.execution import ALGORITHMS
+from cosim.signals import make_signal
+
+_TOP_KEYS = {"description", "system", "stop_time_s", "algorithm", "order", "realtime",
+             "components", "parameters", "signals", "record", "figures", "compare"}
+_COMPONENT_KEYS = {"source", "step_s"}
+_RECORD_KEYS = {"interval_s", "signals"}
+_COMPARE_KEYS = {"default_abs", "default_rel", "signals"}
+
+
+@dataclass
+class Scenario:
+    """A loaded scenario; see the module docstring for what each field means."""
+
+    name: str
+    path: Path
+    description: str
+    system: Path
+    stop_time_s: float
+    algorithm: str = "gauss-seidel"
+    order: list[str] | None = None
+    realtime: bool = False
+    components: dict[str, dict] = field(default_factory=dict)
+    parameters: dict[str, object] = field(default_factory=dict)
+    signals: list[dict] = field(default_factory=list)
+    record_interval_s: float | None = None
+    record: list[str] = field(default_factory=list)
+    figures: dict = field(default_factory=dict)
+    compare: dict = field(default_factory=dict)
+
+
+def _fail(path: Path, key: str, message: str) -> ScenarioError:
+    return ScenarioError(f"{path}: {key}: {message}")
+
+
+def _expect(path: Path, key: str, value, kinds, what: str):
+    kinds = kinds if isinstance(kinds, tuple) else (kinds,)
+    if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
+        raise _fail(path, key, f"must be {what}, got {value!r}")
+    return value
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and check the scenario at `path`.
+
+    Raises
+    ------
+    ScenarioError
+        Unreadable file, TOML syntax error (with line and column), unknown or missing key,
+        wrong type, a signal with bad keys; the message names the file and the key.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot read the scenario ({error})") from error
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{path}: TOML syntax error: {error}") from error
+    return scenario_from_dict(data, path)
+
+
+def scenario_from_dict(data: Mapping, path: Path) -> Scenario:
+    """Check `data` (a parsed scenario file at `path`) and build the `Scenario`."""
+    unknown = sorted(set(data) - _TOP_KEYS)
+    if unknown:
+        raise _fail(path, unknown[0], f"unknown key (known: {', '.join(sorted(_TOP_KEYS))})")
+    for key in ("description", "system", "stop_time_s"):
+        if key not in data:
+            raise _fail(path, key, "missing")
+    description = _expect(path, "description", data["description"], str, "a string")
+    system = path.parent / _expect(path, "system", data["system"], str, "a path string")
+    stop = float(_expect(path, "stop_time_s", data["stop_time_s"], (int, float), "a number"))
+    if not stop > 0.0:
+        raise _fail(path, "stop_time_s", f"must be positive, got {stop}")
+    algorithm = data.get("algorithm", "gauss-seidel")
+    if algorithm not in ALGORITHMS:
+        raise _fail(path, "algorithm", f"must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
+    order = data.get("order")
+    if order is not None and not (isinstance(order, list) and all(isinstance(o, str) for o in order)):
+        raise _fail(path, "order", "must be a list of component names")
+    realtime = _expect(path, "realtime", data.get("realtime", False), bool, "true or false")
+
+    components = {}
+    for name, table in _expect(path, "components", data.get("components", {}), dict,
+                               "a table").items():
+        key = f"components.{name}"
+        _expect(path, key, table, dict, "a table")
+        bad = sorted(set(table) - _COMPONENT_KEYS)
+        if bad:
+            raise _fail(path, f"{key}.{bad[0]}", f"unknown key (known: {', '.join(sorted(_COMPONENT_KEYS))})")
+        entry = {}
+        if "source" in table:
+            entry["source"] = path.parent / _expect(path, f"{key}.source", table["source"], str,
+                                                    "a path string")
+        if "step_s" in table:
+            step = float(_expect(path, f"{key}.step_s", table["step_s"], (int, float), "a number"))
+            if not step > 0.0:
+                raise _fail(path, f"{key}.step_s", f"must be positive, got {step}")
+            entry["step_s"] = step
+        components[name] = entry
+
+    parameters = dict(_expect(path, "parameters", data.get("parameters", {}), dict, "a table"))
+    for name in parameters:
+        if "." not in name:
+            raise _fail(path, f"parameters.{name}", "must be named component.variable")
+
+    signals = []
+    for index, spec in enumerate(_expect(path, "signals", data.get("signals", []), list,
+                                         "an array of tables ([[signals]])")):
+        key = f"signals[{index}]"
+        _expect(path, key, spec, dict, "a table")
+        if not isinstance(spec.get("target"), str) or "." not in spec["target"]:
+            raise _fail(path, f"{key}.target", "missing or not of the form component.variable")
+        try:
+            make_signal(spec)
+        except (ValueError, TypeError) as error:
+            raise _fail(path, f"{key} ({spec['target']})", str(error)) from error
+        signals.append(dict(spec))
+
+    record = _expect(path, "record", data.get("record", {}), dict, "a table")
+    bad = sorted(set(record) - _RECORD_KEYS)
+    if bad:
+        raise _fail(path, f"record.{bad[0]}", f"unknown key (known: {', '.join(sorted(_RECORD_KEYS))})")
+    recorded = record.get("signals", [])
+    if not (isinstance(recorded, list) and all(isinstance(r, str) and "." in r for r in recorded)):
+        raise _fail(path, "record.signals", "must be a list of component.variable names")
+    interval = record.get("interval_s")
+    if interval is not None:
+        interval = float(_expect(path, "record.interval_s", interval, (int, float), "a number"))
+
+    compare = _expect(path, "compare", data.get("compare", {}), dict, "a table")
+    bad = sorted(set(compare) - _COMPARE_KEYS)
+    if bad:
+        raise _fail(path, f"compare.{bad[0]}", f"unknown key (known: {', '.join(sorted(_COMPARE_KEYS))})")
+    figures = _expect(path, "figures", data.get("figures", {}), dict, "a table")
+
+    return Scenario(path.stem, path, description, system, stop, algorithm, order, realtime,
+                    components, parameters, signals, interval, list(recorded), dict(figures),
+                    dict(compare))
+
+
+def apply_overrides(scenario: Scenario, sets: Mapping[str, str] | None = None,
+                    swaps: Mapping[str, Path] | None = None) -> Scenario:
+    """A copy of `scenario` with ``--set`` values and ``--swap`` FMUs applied.
+
+    `sets` keys are ``component.parameter`` (values kept as strings; the slave converts them
+    by the variable's type) or ``scenario.<top-level key>`` (``scenario.stop_time_s``,
+    ``scenario.algorithm``, ``scenario.realtime``).
+    """
+    result = copy.deepcopy(scenario)
+    where = "--set"
+    for key, value in (sets or {}).items():
+        component, dot, variable = key.partition(".")
+        if not dot or not variable:
+            raise ScenarioError(f"{where} {key}={value}: name must be component.parameter")
+        if component == "scenario":
+            if variable == "stop_time_s":
+                result.stop_time_s = float(value)
+            elif variable == "algorithm" and value in ALGORITHMS:
+                result.algorithm = value
+            elif variable == "realtime":
+                result.realtime = str(value).lower() in ("1", "true", "yes", "on")
+            else:
+                raise ScenarioError(f"{where} {key}={value}: only scenario.stop_time_s, "
+                                    "scenario.algorithm (gauss-seidel|jacobi) and "
+                                    "scenario.realtime can be set")
+        else:
+            result.parameters[key] = value
+    for role, fmu in (swaps or {}).items():
+        if not Path(fmu).is_file():
+            raise ScenarioError(f"--swap {role}={fmu}: no such FMU file")
+        result.components.setdefault(role, {})["source"] = Path(fmu).resolve()
+    return result
