@@ -68,6 +68,7 @@
 
 #define AS_ENUM(id, key, count, integer, unit, description) S_##id, S_##id##_LAST = S_##id + (count) - 1,
 enum { RSS6_SETTINGS(AS_ENUM) S_COUNT };
+typedef char settings_count_matches_header[S_COUNT == RSS6_CASCADE_N_SETTINGS ? 1 : -1];
 
 #define AS_SPEC(id, key, count, integer, unit, description) \
     {key, S_##id, count, integer, unit, description},

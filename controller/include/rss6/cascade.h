@@ -33,6 +33,9 @@ typedef struct rss6_setting_spec {
     const char *description;
 } rss6_setting_spec;
 
+/* Length of the settings array (checked against the table at compile time). */
+#define RSS6_CASCADE_N_SETTINGS 104
+
 /* The table, terminated by an entry with key NULL, and the array length. */
 const rss6_setting_spec *rss6_cascade_settings_table(void);
 int rss6_cascade_settings_count(void);
