@@ -50,10 +50,10 @@ def start(args, log):
 
 
 def stop(processes):
-    for process in processes:
+    """Workers first, then the scheduler (a worker that lost its scheduler lingers)."""
+    for process in reversed(processes):
         if process.poll() is None:
             process.terminate()
-    for process in processes:
         try:
             process.wait(timeout=10)
         except subprocess.TimeoutExpired:

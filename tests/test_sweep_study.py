@@ -96,6 +96,7 @@ def test_robot_targets_become_scaled_plant_overrides(tmp_path):
     (('x = "stiffness"', 'x = "damping"'), "plots[0].x"),
     (('figure = "overshoot_pct"\nx', 'figure = "peak"\nx'), "plots[0].figure"),
     (("samples = 4", "samples = 0"), "study.samples"),
+    (("seed = 11", 'seed = 11\nrunner = "cosim.sweep.probe:no_such_function"'), "study.runner"),
     (("overshoot_pct = \"overshoot_pct\"", "stiffness = \"overshoot_pct\""), "stiffness"),
 ])
 def test_malformed_study_names_the_entry(tmp_path, change, named):

@@ -206,7 +206,7 @@ class Execution:
 
     scenario: Path
     figures: Mapping[str, str]
-    run_one: RunFunction = run_scenario
+    run_one: RunFunction
 
 
 def execute_in_process(execution: Execution, runs: list[Run],

@@ -12,8 +12,8 @@ from models.params import load_robot
 from .design import design_runs, run_sets
 from .engine import (JOURNAL_NAME, STATUS_OK, Execution, FmuShipment, Progress,
                      RunFunction, drop_partial_record, execute_in_process, execute_on_client, pending_runs,
-                     read_journal, run_scenario)
-from .study import Study
+                     read_journal)
+from .study import Study, resolve_runner
 from .table import TABLE_NAME, write_table
 
 
@@ -44,7 +44,7 @@ class StudyResult:
 
 
 def run_study(study: Study, out_dir: Path, client: Any = None,
-              run_one: RunFunction = run_scenario, fmus: Mapping[str, Path] | None = None,
+              run_one: RunFunction | None = None, fmus: Mapping[str, Path] | None = None,
               progress: IO[str] | None = None) -> StudyResult:
     """Run every run of a study that has no result yet and write the results table.
 
@@ -55,8 +55,9 @@ def run_study(study: Study, out_dir: Path, client: Any = None,
         Holds the journal ``runs.jsonl`` and the table ``results.csv``; reusing it resumes.
     client : distributed.Client, optional
         Run on this Dask cluster; without it, run in this process one after the other.
-    run_one : callable
-        ``run_one(scenario, sets, swaps) -> summary``, a module-level function.
+    run_one : callable, optional
+        ``run_one(scenario, sets, swaps) -> summary``, a module-level function; by default
+        the study's ``runner``.
     fmus : mapping, optional
         Component -> FMU file to ship to each worker once; the run function gets the worker's
         local copies as ``swaps``.
@@ -75,6 +76,8 @@ def run_study(study: Study, out_dir: Path, client: Any = None,
     todo = pending_runs(runs, journal)
     nominal = load_robot().values
     sets = [run_sets(study, run, nominal) for run in todo]
+    if run_one is None:
+        run_one = resolve_runner(study.runner, f"{study.name}: study.runner")
     execution = Execution(scenario=study.scenario, figures=study.figures, run_one=run_one)
     if client is not None and fmus:
         client.register_plugin(FmuShipment(fmus), name=FmuShipment.name)

@@ -8,6 +8,7 @@ summary and the plots to draw. The format is documented in ``docs/sweeps.md``; i
     scenario = "wrench_static"        # scenarios/<name>.toml, or a path
     samples = 100                     # random draws per grid point (1 if nothing is drawn)
     seed = 8
+    runner = "cosim.sweep.engine:run_scenario"   # the default: one co-simulation per run
 
     [parameters.crank_mass_scale]     # the key is the parameter's column in the table
     set = "robot.inertia.crank.mass"  # robot.<key>: the plant's true robot; else component.param
@@ -25,11 +26,12 @@ This module is pure apart from reading the file.
 """
 from __future__ import annotations
 
+import importlib
 import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 from models.params import ParameterError, load_robot
 from rss6.paths import REPO_ROOT
@@ -40,6 +42,7 @@ GRID_KINDS = ("values", "linspace")
 DRAW_KINDS = ("uniform", "normal", "choice")
 PLOT_KINDS = ("histogram", "scatter", "stability")
 RESERVED_COLUMNS = ("run_id", "status", "error")
+DEFAULT_RUNNER = "cosim.sweep.engine:run_scenario"
 
 
 class StudyError(ValueError):
@@ -119,6 +122,9 @@ class Study:
         Seed of the numpy Generator that makes the draws.
     sets : dict
         Fixed ``component.parameter -> value`` applied to every run.
+    runner : str
+        The run function, ``package.module:function`` with the signature
+        ``run_one(scenario, sets, swaps) -> summary``; the co-simulation master by default.
     prediction : str or None
         For stability studies: the figure column that holds the analysis's predicted outcome
         of each run, compared with the co-simulated one.
@@ -134,6 +140,7 @@ class Study:
     samples: int = 1
     seed: int = 0
     sets: dict[str, str] | None = None
+    runner: str = DEFAULT_RUNNER
     prediction: str | None = None
     source: Path | None = None
 
@@ -156,6 +163,26 @@ def resolve_scenario(name_or_path: str, base_dir: Path) -> Path:
         return path
     beside = base_dir / path
     return beside if beside.exists() else REPO_ROOT / path
+
+
+def resolve_runner(dotted: Any, where: str) -> Callable:
+    """The run function a study names as ``package.module:function``.
+
+    Raises
+    ------
+    StudyError
+        If it cannot be imported or is not callable.
+    """
+    if not isinstance(dotted, str) or dotted.count(":") != 1:
+        raise StudyError(f"{where}: must be 'package.module:function', got {dotted!r}")
+    module_name, function_name = dotted.split(":")
+    try:
+        function = getattr(importlib.import_module(module_name), function_name)
+    except (ImportError, AttributeError) as error:
+        raise StudyError(f"{where}: cannot load {dotted!r}: {error}") from None
+    if not callable(function):
+        raise StudyError(f"{where}: {dotted!r} is not a function")
+    return function
 
 
 def _require(table: Mapping[str, Any], key: str, kind: type | tuple[type, ...], where: str) -> Any:
@@ -301,8 +328,8 @@ def parse_study(document: Mapping[str, Any], source: Path | None = None) -> Stud
     if not isinstance(head, dict):
         raise StudyError(f"{origin}: missing [study] table")
     where = f"{origin}: study"
-    _check_unknown(head, ("name", "scenario", "description", "samples", "seed", "prediction"),
-                   where)
+    _check_unknown(head, ("name", "scenario", "description", "samples", "seed", "prediction",
+                          "runner"), where)
     name = head.get("name", source.stem if source is not None else None)
     if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
         raise StudyError(f"{where}.name: must be letters, digits, '_' or '-', got {name!r}")
@@ -355,8 +382,10 @@ def parse_study(document: Mapping[str, Any], source: Path | None = None) -> Stud
     if not isinstance(sets, dict) or any(not isinstance(v, (str, int, float, bool))
                                          for v in sets.values()):
         raise StudyError(f"{origin}: [sets] must map component.parameter to plain values")
+    runner = head.get("runner", DEFAULT_RUNNER)
+    resolve_runner(runner, f"{where}.runner")
     return Study(name=name, scenario=scenario, parameters=parameters, figures=dict(figures),
-                 plots=plots, samples=samples, seed=seed,
+                 plots=plots, samples=samples, seed=seed, runner=runner,
                  sets={key: str(value) for key, value in sets.items()},
                  prediction=prediction, source=source)
 
