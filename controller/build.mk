@@ -15,4 +15,4 @@ $(CONTROLLER_BENCH): controller/bench_core.c $(CONTROLLER_CORE_SRC) $(CONTROLLER
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_C99) -I$(CONTROLLER_INCLUDE) -o $@ controller/bench_core.c $(CONTROLLER_CORE_SRC) -lm
 
-BUILD_TARGETS += $(CONTROLLER_LIB)
+BUILD_TARGETS += $(CONTROLLER_LIB) $(CONTROLLER_BENCH)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 # target -> (module, what it measures)
 BENCHES: dict[str, tuple[str, str]] = {
+    "core": ("controller.bench", "controller core force monitor: native C loop and Python binding rates"),
     "sweep": ("cosim.bench_sweep", "sweep engine: 16-run study on 1 and 2 local Dask workers (speed-up, overhead)"),
 }
 

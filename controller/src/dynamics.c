@@ -153,6 +153,28 @@ rss6_status rss6_rnea(const rss6_model *model, rss6_data *data, const double q[2
     return RSS6_OK;
 }
 
+void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const double ydd[6],
+                                 double u_out[6])
+{
+    for (int i = 0; i < RSS6_N_Q; ++i) { /* qdd = G ydd + g */
+        double sum = data->g[i];
+        for (int j = 0; j < RSS6_N_POSE; ++j) {
+            sum += data->G[i][j] * ydd[j];
+        }
+        data->qdd[i] = sum;
+    }
+    rnea(model, data->q, data->qd, data->qdd, data->tau_id);
+    double projected[6]; /* G^T tau_ID */
+    for (int j = 0; j < RSS6_N_POSE; ++j) {
+        double sum = 0.0;
+        for (int i = 0; i < RSS6_N_Q; ++i) {
+            sum += data->G[i][j] * data->tau_id[i];
+        }
+        projected[j] = sum;
+    }
+    rss6i_lu6_solve_t(data->Gu_lu, data->Gu_pivot, projected, u_out);
+}
+
 rss6_status rss6_expected_torques(const rss6_model *model, rss6_data *data, const double y[6],
                                   const double yd[6], const double ydd[6], double u_out[6],
                                   double *cond_out)
@@ -174,25 +196,8 @@ rss6_status rss6_expected_torques(const rss6_model *model, rss6_data *data, cons
     if (cond_out != NULL) {
         *cond_out = data->cond;
     }
-    if (status != RSS6_OK) {
-        return status;
+    if (status == RSS6_OK) {
+        rss6i_torques_from_jacobian(model, data, ydd, u_out);
     }
-    for (int i = 0; i < RSS6_N_Q; ++i) { /* qdd = G ydd + g */
-        double sum = data->g[i];
-        for (int j = 0; j < RSS6_N_POSE; ++j) {
-            sum += data->G[i][j] * ydd[j];
-        }
-        data->qdd[i] = sum;
-    }
-    rnea(model, data->q, data->qd, data->qdd, data->tau_id);
-    double projected[6]; /* G^T tau_ID */
-    for (int j = 0; j < RSS6_N_POSE; ++j) {
-        double sum = 0.0;
-        for (int i = 0; i < RSS6_N_Q; ++i) {
-            sum += data->G[i][j] * data->tau_id[i];
-        }
-        projected[j] = sum;
-    }
-    rss6i_lu6_solve_t(data->Gu_lu, data->Gu_pivot, projected, u_out);
-    return RSS6_OK;
+    return status;
 }

@@ -4,24 +4,30 @@
 #include "rss6/estimation.h"
 #include "rss6/kinematics.h"
 
-rss6_status rss6_estimate_wrench(const rss6_model *model, rss6_data *data,
-                                 const double tau_actual[6], const double u[6], double w_out[6])
+/* w = G_u^T (u - tau_actual) with the G_u rows of data->G. */
+static void wrench_from_torques(const rss6_data *data, const double tau_actual[6],
+                                const double u[6], double w_out[6])
 {
-    rss6_status status = rss6i_enter(model, data, tau_actual, 6, u, 6);
-    if (status != RSS6_OK) {
-        return status;
-    }
-    if (!data->Gu_valid) {
-        return RSS6_ERR_NO_STATE;
-    }
-    for (int j = 0; j < RSS6_N_POSE; ++j) { /* w = G_u^T (u - tau_actual) */
+    for (int j = 0; j < RSS6_N_POSE; ++j) {
         double sum = 0.0;
         for (int i = 0; i < RSS6_N_LEGS; ++i) {
             sum += data->G[RSS6_Q_LEG(i, 0)][j] * (u[i] - tau_actual[i]);
         }
         w_out[j] = sum;
     }
-    return RSS6_OK;
+}
+
+rss6_status rss6_estimate_wrench(const rss6_model *model, rss6_data *data,
+                                 const double tau_actual[6], const double u[6], double w_out[6])
+{
+    rss6_status status = rss6i_enter(model, data, tau_actual, 6, u, 6);
+    if (status == RSS6_OK && !data->Gu_valid) {
+        status = RSS6_ERR_NO_STATE;
+    }
+    if (status == RSS6_OK) {
+        wrench_from_torques(data, tau_actual, u, w_out);
+    }
+    return status;
 }
 
 rss6_status rss6_force_monitor(const rss6_model *model, rss6_data *data, const double q_a[6],
@@ -29,34 +35,29 @@ rss6_status rss6_force_monitor(const rss6_model *model, rss6_data *data, const d
                                const double tau_actual[6], const double y_guess[6],
                                rss6_force_monitor_result *out)
 {
-    rss6_status status = rss6i_enter(model, data, qd_a, 6, ydd, 6);
-    if (status == RSS6_OK && !rss6i_all_finite(tau_actual, 6)) {
+    rss6_status status = rss6i_enter(model, data, q_a, 6, qd_a, 6);
+    if (status == RSS6_OK && !(rss6i_all_finite(ydd, 6) && rss6i_all_finite(tau_actual, 6)
+                               && rss6i_all_finite(y_guess, 6))) {
         status = RSS6_ERR_NONFINITE_INPUT;
     }
-    double pose[6], pose_rate[6], u[6], wrench[6];
+    /* FK leaves q, G_u (factorised) and cond of the converged pose in data. */
     if (status == RSS6_OK) {
-        status = rss6_forward_kinematics(model, data, q_a, y_guess, pose);
+        status = rss6i_forward_kinematics(model, data, q_a, y_guess, out->pose);
     }
     if (status != RSS6_OK) {
         return status;
     }
-    int fk_iterations = data->fk_iterations;
-    rss6i_lu6_solve(data->Gu_lu, data->Gu_pivot, qd_a, pose_rate);
-    status = rss6_expected_torques(model, data, pose, pose_rate, ydd, u, NULL);
-    if (status == RSS6_OK) {
-        status = rss6_estimate_wrench(model, data, tau_actual, u, wrench);
-    }
+    rss6i_lu6_solve(data->Gu_lu, data->Gu_pivot, qd_a, out->pose_rate);
+    status = rss6i_jacobian(model, data, out->pose_rate); /* qd and g at the same pose */
     if (status != RSS6_OK) {
         return status;
     }
+    rss6i_torques_from_jacobian(model, data, ydd, out->u);
+    wrench_from_torques(data, tau_actual, out->u, out->wrench);
     for (int i = 0; i < RSS6_N_POSE; ++i) {
-        out->pose[i] = pose[i];
-        out->pose_rate[i] = pose_rate[i];
-        out->u[i] = u[i];
-        out->tau_diff[i] = tau_actual[i] - u[i];
-        out->wrench[i] = wrench[i];
+        out->tau_diff[i] = tau_actual[i] - out->u[i];
     }
     out->cond = data->cond;
-    out->fk_iterations = fk_iterations;
+    out->fk_iterations = data->fk_iterations;
     return RSS6_OK;
 }

@@ -107,5 +107,11 @@ rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double
 rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data, const double yd[6]);
 /* Scaled G_u condition from data->G into data->cond; SINGULAR above singularity_cond_max. */
 rss6_status rss6i_gu_condition(const rss6_model *model, rss6_data *data);
+/* Forward kinematics without the entry checks (see rss6_forward_kinematics). */
+rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
+                                     const double q_a[6], const double y_guess[6], double y_out[6]);
+/* u from data->q, qd, G, g (rss6i_jacobian with yd done, G_u factorised) and ydd. */
+void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const double ydd[6],
+                                 double u_out[6]);
 
 #endif

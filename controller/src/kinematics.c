@@ -336,10 +336,10 @@ rss6_status rss6_check_pose(const rss6_model *model, rss6_data *data, const doub
     return status;
 }
 
-rss6_status rss6_forward_kinematics(const rss6_model *model, rss6_data *data,
-                                    const double q_a[6], const double y_guess[6], double y_out[6])
+rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
+                                     const double q_a[6], const double y_guess[6], double y_out[6])
 {
-    rss6_status status = rss6i_enter(model, data, q_a, 6, y_guess, 6);
+    rss6_status status = RSS6_OK;
     double y[6];
     for (int i = 0; i < RSS6_N_POSE; ++i) {
         y[i] = y_guess[i];
@@ -379,4 +379,14 @@ rss6_status rss6_forward_kinematics(const rss6_model *model, rss6_data *data,
         }
     }
     return status;
+}
+
+rss6_status rss6_forward_kinematics(const rss6_model *model, rss6_data *data,
+                                    const double q_a[6], const double y_guess[6], double y_out[6])
+{
+    rss6_status status = rss6i_enter(model, data, q_a, 6, y_guess, 6);
+    if (status != RSS6_OK) {
+        return status;
+    }
+    return rss6i_forward_kinematics(model, data, q_a, y_guess, y_out);
 }

@@ -92,28 +92,35 @@ void rss6i_lu6_solve_t(const double lu[6][6], const int pivot[6], const double b
 double rss6i_cond6(const double a[6][6])
 {
     /* One-sided (Hestenes) Jacobi: rotate column pairs until all are orthogonal; the
-     * singular values are then the column norms. Columns stored as rows of u. */
-    double u[6][6];
+     * singular values are then the column norms. Columns stored as rows of u, their squared
+     * norms kept in norm2 and updated by each rotation. A pair counts as orthogonal when
+     * |u_i.u_j| <= 1e-7 |u_i||u_j|; the column norms' relative error is second order in
+     * that. The norms are recomputed from the columns at the end. */
+    double u[6][6], norm2[6];
     for (int i = 0; i < 6; ++i) {
         for (int j = 0; j < 6; ++j) {
             u[j][i] = a[i][j];
+        }
+    }
+    for (int i = 0; i < 6; ++i) {
+        norm2[i] = 0.0;
+        for (int k = 0; k < 6; ++k) {
+            norm2[i] += u[i][k] * u[i][k];
         }
     }
     for (int sweep = 0; sweep < 30; ++sweep) {
         int rotated = 0;
         for (int i = 0; i < 5; ++i) {
             for (int j = i + 1; j < 6; ++j) {
-                double alpha = 0.0, beta = 0.0, gamma = 0.0;
+                double gamma = 0.0;
                 for (int k = 0; k < 6; ++k) {
-                    alpha += u[i][k] * u[i][k];
-                    beta += u[j][k] * u[j][k];
                     gamma += u[i][k] * u[j][k];
                 }
-                if (fabs(gamma) <= 1e-15 * sqrt(alpha * beta)) {
+                if (fabs(gamma) <= 1e-7 * sqrt(norm2[i] * norm2[j])) {
                     continue;
                 }
                 rotated = 1;
-                double zeta = (beta - alpha) / (2.0 * gamma);
+                double zeta = (norm2[j] - norm2[i]) / (2.0 * gamma);
                 double t = (zeta >= 0.0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
                 double c = 1.0 / sqrt(1.0 + t * t);
                 double s = c * t;
@@ -122,6 +129,8 @@ double rss6i_cond6(const double a[6][6])
                     u[i][k] = c * ui - s * uj;
                     u[j][k] = s * ui + c * uj;
                 }
+                norm2[i] -= t * gamma;
+                norm2[j] += t * gamma;
             }
         }
         if (!rotated) {
@@ -130,12 +139,14 @@ double rss6i_cond6(const double a[6][6])
     }
     double largest = 0.0, smallest = HUGE_VAL;
     for (int i = 0; i < 6; ++i) {
-        double norm = sqrt(u[i][0] * u[i][0] + u[i][1] * u[i][1] + u[i][2] * u[i][2]
-                           + u[i][3] * u[i][3] + u[i][4] * u[i][4] + u[i][5] * u[i][5]);
-        largest = norm > largest ? norm : largest;
-        smallest = norm < smallest ? norm : smallest;
+        norm2[i] = 0.0;
+        for (int k = 0; k < 6; ++k) {
+            norm2[i] += u[i][k] * u[i][k];
+        }
+        largest = norm2[i] > largest ? norm2[i] : largest;
+        smallest = norm2[i] < smallest ? norm2[i] : smallest;
     }
-    return smallest > 0.0 ? largest / smallest : HUGE_VAL;
+    return smallest > 0.0 ? sqrt(largest / smallest) : HUGE_VAL;
 }
 
 void rss6i_pose_rotation(const double y[6], double R[3][3])
