@@ -280,6 +280,9 @@ class Rss6PlantSim:
     obstacle : Obstacle, optional
     stiction_speed_rad_s : float
         Width of the linear zone of the regularised Coulomb friction.
+    encoder_quantisation : bool
+        The servo PID sees whole ticks (the real encoder); False feeds it the exact angle
+        in ticks (for comparisons with linear models). The registers are always quantised.
 
     Variables: ``INPUTS`` and ``OUTPUTS`` (FMI names, e.g. ``pose[3]`` or the whole
     ``pose``); ``ext_body`` numbering: 0 none, 1 platform, 2..7 cranks, 8..13 rods.
@@ -288,7 +291,8 @@ class Rss6PlantSim:
     def __init__(self, robot: RobotParams, substeps: int = 1, drive: str = "servo",
                  spring_stiffness_Nm_per_rad: float = 50.0, spring_damping_Nms: float = 0.0,
                  rotor_inertia: bool = True, friction: bool = True, spectral_radius: float = 0.8,
-                 obstacle: Obstacle | None = None, stiction_speed_rad_s: float = 0.02) -> None:
+                 obstacle: Obstacle | None = None, stiction_speed_rad_s: float = 0.02,
+                 encoder_quantisation: bool = True) -> None:
         if int(substeps) != substeps or substeps < 1:
             raise PlantError(f"substeps: must be a positive integer, got {substeps!r}")
         if drive not in DRIVE_MODES:
@@ -304,6 +308,7 @@ class Rss6PlantSim:
         self.spectral_radius = spectral_radius
         self.obstacle = obstacle or Obstacle()
         self.stiction_speed = float(stiction_speed_rad_s)
+        self.encoder_quantisation = encoder_quantisation
         motor = mx64.MotorConstants.from_robot(robot)
         if not friction:
             motor = mx64.MotorConstants(**{**motor.__dict__, "coulomb_friction_Nm": 0.0,
@@ -385,14 +390,14 @@ class Rss6PlantSim:
                 damping=self.spring_damping if spring else 0.0,
                 offset=self._crank_home[leg] - self._crank_start[leg] if spring else 0.0,
                 unlimitedRotations=False, show=False))
-        self._forces = [mbs.CreateForce(bodyNumber=b, loadVector=[0.0, 0.0, 0.0], show=False)
+        self._forces = [mbs.CreateForce(itemNumber=b, loadVector=[0.0, 0.0, 0.0], show=False)
                         for b in bodies]
-        self._torques = [mbs.CreateTorque(bodyNumber=b, loadVector=[0.0, 0.0, 0.0], show=False)
+        self._torques = [mbs.CreateTorque(itemNumber=b, loadVector=[0.0, 0.0, 0.0], show=False)
                          for b in bodies]
         mbs.Assemble()
         settings = exu.SimulationSettings()
-        settings.linearSolverType = exu.LinearSolverType.EigenSparse
-        settings.linearSolverSettings.reuseAnalyzedPattern = True
+        settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+        settings.linearSolver.reuseAnalyzedPattern = True
         settings.solutionSettings.writeSolutionToFile = False
         settings.solutionSettings.sensorsWritePeriod = 1e9
         settings.timeIntegration.verboseMode = 0
@@ -403,8 +408,6 @@ class Rss6PlantSim:
         settings.timeIntegration.newton.absoluteTolerance = 1e-12
         settings.timeIntegration.numberOfSteps = 1
         settings.timeIntegration.endTime = 1e-3
-        settings.displayStatistics = False
-        settings.displayComputationTime = False
         self._system, self._mbs, self._settings = system, mbs, settings
         self._solver = exu.MainSolverImplicitSecondOrder()
         self._solver_ready = False
@@ -509,8 +512,10 @@ class Rss6PlantSim:
             return
         period_count = self.servo.pid_rate_hz * self.time_s
         while self._pid_count <= period_count + 1e-9:
+            measured_ticks = self._present_ticks if self.encoder_quantisation \
+                else mx64.joint_to_ticks(self._crank_angle, self.servo)
             self._pwm, self._pid_integral, self._pid_error = mx64.pid_update(
-                self.inputs["dxl_goal_position"], self._present_ticks, self._pid_integral,
+                self.inputs["dxl_goal_position"], measured_ticks, self._pid_integral,
                 self._pid_error, self.servo)
             self._pid_count += 1
         voltage = mx64.joint_voltage(self._pwm, self.motor, self.servo)
@@ -591,6 +596,12 @@ class Rss6PlantSim:
             self._read_state()
         self.time_s = start + h
         self._update_outputs()
+
+    def advance(self, duration_s: float, step_s: float) -> None:
+        """``do_step`` repeatedly, ``round(duration_s / step_s)`` steps of ``step_s``."""
+        start = self.time_s
+        for k in range(int(round(duration_s / step_s))):
+            self.do_step(start + k * step_s, step_s)
 
     def _solve(self, t: float, h: float) -> None:
         solver, settings = self._solver, self._settings
