@@ -336,18 +336,22 @@ class ControllerCore:
         return u, cond.value
 
     def estimate_wrench(self, tau_actual, u, pose=None) -> np.ndarray:
-        """w_e = G_u^T (u − τ_actual) (6), at ``pose`` or else at the last evaluated pose."""
+        """External wrench w_e = G_u^T (u − τ_actual) (6: N, N m; conjugate to ẏ).
+
+        G_u is taken at ``pose`` if given, else at the pose of the last ``loop_jacobian``,
+        ``check_pose``, ``expected_torques``, ``forward_kinematics`` or ``force_monitor``
+        (an ``ik`` call in between discards it: :class:`NoState`).
+        """
         tau_actual = _vector(tau_actual, 6, "tau_actual")
         u = _vector(u, 6, "u")
         if pose is not None:
-            self.check_pose_reachable(pose)
+            self._evaluate_jacobian(_vector(pose, 6, "pose"))
         w = np.empty(6)
         self._call("rss6_estimate_wrench", tau_actual, u, w, context="the last evaluated pose")
         return w
 
-    def check_pose_reachable(self, pose) -> None:
-        """Evaluate G_u at a reachable pose (joint limits not checked) for estimate_wrench."""
-        pose = _vector(pose, 6, "pose")
+    def _evaluate_jacobian(self, pose: np.ndarray) -> None:
+        """Evaluate G (and G_u) at a reachable pose, joint limits not checked."""
         self._call("rss6_loop_jacobian", pose, np.zeros(6), np.empty((24, 6)), np.empty(24),
                    context=self._describe("pose", pose))
 

@@ -12,7 +12,7 @@
 
 /* w_out = G_u^T (u - tau_actual), with the G_u of the pose last evaluated in data (by
  * rss6_expected_torques, rss6_loop_jacobian, rss6_check_pose or rss6_forward_kinematics).
- * RSS6_ERR_NO_STATE if none was. */
+ * RSS6_ERR_NO_STATE if none was (rss6_ik and a failed evaluation discard the G_u). */
 rss6_status rss6_estimate_wrench(const rss6_model *model, rss6_data *data,
                                  const double tau_actual[6], const double u[6],
                                  double w_out[6]);
