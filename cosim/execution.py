@@ -250,14 +250,16 @@ class Execution:
         dst.input_sources.append(("signal", list(functions)))
 
     def record(self, names: Sequence[str], every_ticks: int = 1) -> None:
-        """Record the `names` (``component.variable``, inputs or outputs) every `every_ticks`."""
+        """Record the `names` (``component.variable``, inputs or outputs) every `every_ticks`.
+
+        Call after the connections and signals are added (a driven input is recorded as
+        applied, anything else as read back from the slave).
+        """
         for qualified in names:
             binding, variable = self._variable(
                 qualified, ("input", "output", "local", "parameter", "calculatedParameter"))
-            info = binding.slave.variables()[variable]
-            if info.causality == "input" and variable not in binding.input_names:
-                raise ValueError(f"{qualified} is an input that nothing drives; nothing to record")
-            if info.causality != "input":
+            if variable not in binding.input_names:
+                # outputs, and inputs nothing drives (they keep their start value), are read
                 binding.output_index(variable)
             self._recorded.append(qualified)
         self._record_every = int(every_ticks)

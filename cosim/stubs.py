@@ -5,7 +5,7 @@ units added to its modelDescription (pythonfmu has no unit attribute). Its dynam
 trivial, bounded and deterministic: each step, every Real output becomes
 ``gain * sin(sum of the numeric inputs) + 0.001 * k`` (k its position), Integer outputs
 ``2048 + round(100 * that)``, Boolean
-outputs true. A Real parameter ``fail_at_s`` (default -1: never) makes `do_step` raise at that
+outputs true; inputs start at zero. A Real parameter ``fail_at_s`` (default -1: never) makes `do_step` raise at that
 time, to exercise failure handling with a real FMU.
 """
 from __future__ import annotations
@@ -37,10 +37,12 @@ class {class_name}(Fmi2Slave):
         self.fail_at_s = -1.0
         kinds = {{"Real": Real, "Integer": Integer, "Boolean": Boolean}}
         starts = {{"Real": 0.0, "Integer": 2048, "Boolean": False}}
+        kinds_zero = {{"Real": 0.0, "Integer": 0, "Boolean": False}}
         for name, causality, kind in VARIABLES:
-            self.values[name] = starts[kind]
+            start = starts[kind] if causality == "output" else kinds_zero[kind]
+            self.values[name] = start
             self.register_variable(kinds[kind](
-                name, causality=getattr(Fmi2Causality, causality), start=starts[kind],
+                name, causality=getattr(Fmi2Causality, causality), start=start,
                 initial=Fmi2Initial.exact if causality == "output" else None,
                 variability=Fmi2Variability.discrete if kind != "Real" or causality == "input"
                 else Fmi2Variability.continuous,
