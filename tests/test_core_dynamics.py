@@ -112,21 +112,26 @@ def test_actuator_power_equals_energy_rate(robot, core):
         assert abs(total_energy_rate(robot, core, q_grid) - power) < 1e-8 * power_scale
 
 
+def virtual_work_terms(robot, core, pose, step=1e-6):
+    """∂V/∂y (6) and ∂θ1/∂y (6, 6) at the pose by central differences of IK and V."""
+    potential_gradient = np.empty(6)
+    crank_jacobian = np.empty((6, 6))
+    for j in range(6):
+        delta = np.zeros(6)
+        delta[j] = step
+        q_ahead, q_behind = core.ik(pose + delta), core.ik(pose - delta)
+        potential_gradient[j] = (potential_energy(robot, q_ahead)
+                                 - potential_energy(robot, q_behind)) / (2.0 * step)
+        crank_jacobian[:, j] = (q_ahead[6::3] - q_behind[6::3]) / (2.0 * step)
+    return potential_gradient, crank_jacobian
+
+
 def test_static_torques_by_virtual_work(robot, core):
-    step = 1e-6
     rng = np.random.default_rng(12)
     for _ in range(5):
         pose = robot.home_pose + np.concatenate([rng.uniform(-0.02, 0.02, 3),
                                                  rng.uniform(-0.05, 0.05, 3)])
-        potential_gradient = np.empty(6)
-        crank_jacobian = np.empty((6, 6))
-        for j in range(6):
-            delta = np.zeros(6)
-            delta[j] = step
-            q_ahead, q_behind = core.ik(pose + delta), core.ik(pose - delta)
-            potential_gradient[j] = (potential_energy(robot, q_ahead)
-                                     - potential_energy(robot, q_behind)) / (2.0 * step)
-            crank_jacobian[:, j] = (q_ahead[6::3] - q_behind[6::3]) / (2.0 * step)
+        potential_gradient, crank_jacobian = virtual_work_terms(robot, core, pose)
         u, _ = core.expected_torques(pose, np.zeros(6), np.zeros(6))
         # virtual work: u · δθ1 = δV for every δy
         assert_allclose(u, np.linalg.solve(crank_jacobian.T, potential_gradient), rtol=1e-7,
@@ -150,3 +155,15 @@ def test_rotor_inertia_adds_its_torque(robot):
     expected = np.zeros(24)
     expected[6::3] = robot["motor.rotor_inertia"] * robot["motor.gear_ratio"] ** 2 * qdd[6::3]
     assert_allclose(difference, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_rnea_mass_matrix_is_symmetric_positive_definite(robot, core):
+    # M e_k = ID(q, 0, e_k) - ID(q, 0, 0): a tree's mass matrix is symmetric positive definite
+    q = core.ik(robot.home_pose + np.array([0.01, 0.02, -0.01, 0.04, -0.03, 0.05]))
+    static = core.rnea(q, np.zeros(24), np.zeros(24))
+    mass_matrix = np.column_stack([core.rnea(q, np.zeros(24), unit) - static
+                                   for unit in np.eye(24)])
+    assert_allclose(mass_matrix, mass_matrix.T, rtol=0, atol=1e-14 * np.abs(mass_matrix).max())
+    assert np.linalg.eigvalsh(mass_matrix).min() > 0.0
+    # the platform is its own chain: no inertial coupling to the legs in the tree
+    assert_allclose(mass_matrix[:6, 6:], 0.0, rtol=0, atol=0)

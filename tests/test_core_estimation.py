@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose
 
 from controller.core import ControllerCore
 from models.params import load_robot
-from test_core_dynamics import potential_energy
+from test_core_dynamics import virtual_work_terms
 from test_core_kinematics import platform_rotation, workspace_poses
 
 
@@ -51,16 +51,13 @@ def test_static_force_by_virtual_work_is_estimated(robot, core, point_P, force_B
     def contact_point_B(y):
         return y[:3] + platform_rotation(y) @ point_P
 
-    potential_gradient, contact_jacobian, crank_jacobian = np.empty(6), np.empty((3, 6)), np.empty((6, 6))
+    potential_gradient, crank_jacobian = virtual_work_terms(robot, core, pose, step)
+    contact_jacobian = np.empty((3, 6))
     for j in range(6):
         delta = np.zeros(6)
         delta[j] = step
-        q_ahead, q_behind = core.ik(pose + delta), core.ik(pose - delta)
-        potential_gradient[j] = (potential_energy(robot, q_ahead)
-                                 - potential_energy(robot, q_behind)) / (2.0 * step)
         contact_jacobian[:, j] = (contact_point_B(pose + delta)
                                   - contact_point_B(pose - delta)) / (2.0 * step)
-        crank_jacobian[:, j] = (q_ahead[6::3] - q_behind[6::3]) / (2.0 * step)
     # equilibrium by virtual work: tau · δθ1 + F · δp - δV = 0 for every δy
     projected_wrench = contact_jacobian.T @ force_B
     tau_actual = np.linalg.solve(crank_jacobian.T, potential_gradient - projected_wrench)

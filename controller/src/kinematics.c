@@ -304,7 +304,7 @@ rss6_status rss6_loop_jacobian(const rss6_model *model, rss6_data *data, const d
             G_out[RSS6_N_POSE * i + j] = data->G[i][j];
         }
         if (g_out != NULL) {
-            g_out[i] = data->g[i];
+            g_out[i] = yd != NULL ? data->g[i] : 0.0;
         }
     }
     return RSS6_OK;
