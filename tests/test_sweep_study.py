@@ -33,6 +33,11 @@ normal = [1.0, 0.05]
 set = "bus.current_noise"
 choice = [0, 1]
 
+[parameters.friction]
+set = ["robot.motor.coulomb_friction", "robot.motor.viscous_friction"]
+scale = true
+values = [0.0, 1.0]
+
 [figures]
 overshoot_pct = "overshoot_pct"
 
@@ -52,11 +57,12 @@ def write(tmp_path, text, name="study.toml"):
 def test_grid_times_samples_with_draws_in_bounds(tmp_path):
     study = load_study(write(tmp_path, STUDY))
     runs = design_runs(study)
-    assert len(runs) == 3 * 4
-    assert [r.run_id for r in runs] == list(range(12))
-    assert [r.values["stiffness"] for r in runs] == [200.0] * 4 + [500.0] * 4 + [800.0] * 4
+    assert len(runs) == 3 * 2 * 4
+    assert [r.run_id for r in runs] == list(range(24))
+    assert [r.values["stiffness"] for r in runs] == [200.0] * 8 + [500.0] * 8 + [800.0] * 8
+    assert [r.values["friction"] for r in runs] == ([0.0] * 4 + [1.0] * 4) * 3
     masses = np.array([r.values["platform_mass"] for r in runs])
-    assert np.all((masses >= 0.9) & (masses < 1.1)) and len(set(masses)) == 12
+    assert np.all((masses >= 0.9) & (masses < 1.1)) and len(set(masses)) == 24
     assert {r.values["noise"] for r in runs} <= {0, 1}
 
 
@@ -81,6 +87,9 @@ def test_robot_targets_become_scaled_plant_overrides(tmp_path):
                                nominal.array("inertia.crank.inertia") * run.values["crank_inertia"])
     assert sets["probe.stiffness"] == str(run.values["stiffness"])
     assert sets["bus.current_noise"] == str(run.values["noise"])
+    assert run.values["friction"] == 1.0
+    assert overrides["motor.coulomb_friction"] == nominal["motor.coulomb_friction"]
+    assert overrides["motor.viscous_friction"] == nominal["motor.viscous_friction"]
     # the overrides are a valid perturbed robot for the plant's loader
     load_robot(overrides=overrides)
 

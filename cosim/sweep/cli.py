@@ -26,6 +26,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from cosim.errors import CosimError
+
     from .cluster import dask_client
     from .plots import draw_plots
     from .report import study_report
@@ -43,7 +45,12 @@ def run(args: argparse.Namespace) -> int:
     out_dir = args.out if args.out is not None else DEFAULT_OUT / study.name
     with dask_client(args.scheduler, args.workers) as client:
         print(f"dask dashboard: {client.dashboard_link}", flush=True)
-        result = run_study(study, out_dir, client, progress=sys.stderr)
+        try:
+            result = run_study(study, out_dir, client, progress=sys.stderr)
+        except CosimError as error:   # the scenario itself is unusable: no run can start
+            print(f"rss6 sweep: {study.source}: scenario {study.scenario}: {error}",
+                  file=sys.stderr)
+            return 2
     report = study_report(study, result.records)
     (out_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     plots = draw_plots(study, result.records, out_dir)

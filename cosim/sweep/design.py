@@ -102,18 +102,19 @@ def run_sets(study: Study, run: Run, nominal_robot: Mapping[str, Any]) -> dict[s
     -------
     dict
         The study's fixed ``sets``, then ``component.parameter -> str(value)`` for each
-        parameter, with every ``robot.<key>`` target gathered into one
+        parameter's targets, with every ``robot.<key>`` target gathered into one
         ``plant.robot_overrides`` entry: a JSON object of dotted keys to values.
     """
     sets = dict(study.sets or {})
     overrides: dict[str, Any] = {}
     for parameter in study.parameters:
         value = run.values[parameter.name]
-        if parameter.target.startswith(ROBOT_PREFIX):
-            key = parameter.target[len(ROBOT_PREFIX):]
-            overrides[key] = _scaled(nominal_robot[key], value) if parameter.scale else value
-        else:
-            sets[parameter.target] = str(value)
+        for target in parameter.targets:
+            if target.startswith(ROBOT_PREFIX):
+                key = target[len(ROBOT_PREFIX):]
+                overrides[key] = _scaled(nominal_robot[key], value) if parameter.scale else value
+            else:
+                sets[target] = str(value)
     if overrides:
         sets[ROBOT_OVERRIDES_SET] = json.dumps(overrides, sort_keys=True)
     return sets

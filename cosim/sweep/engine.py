@@ -73,6 +73,22 @@ class FmuShipment(WorkerPlugin):
             self.paths[component] = target
 
 
+def scenario_fmus(scenario: Path) -> dict[str, Path]:
+    """The FMU file of each component of a scenario's system (the scenario's swaps applied).
+
+    Raises
+    ------
+    cosim.ScenarioError
+        If the scenario, its system or one of its FMUs cannot be read.
+    """
+    from cosim.runner import component_sources
+    from cosim.scenario import load_scenario
+    from cosim.ssd import read_ssd
+
+    loaded = load_scenario(scenario)
+    return component_sources(loaded, read_ssd(loaded.system))
+
+
 def current_worker() -> Any:
     """The Dask worker running this task, or None outside a worker."""
     try:

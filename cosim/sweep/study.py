@@ -12,6 +12,7 @@ summary and the plots to draw. The format is documented in ``docs/sweeps.md``; i
 
     [parameters.crank_mass_scale]     # the key is the parameter's column in the table
     set = "robot.inertia.crank.mass"  # robot.<key>: the plant's true robot; else component.param
+                                      # (or a list of such targets, all set to the value)
     scale = true                      # the value multiplies the nominal robot value
     uniform = [0.9, 1.1]              # or normal = [mean, std], choice = [...] (drawn),
                                       # values = [...], linspace = [start, stop, count] (grid)
@@ -57,9 +58,9 @@ class Parameter:
     ----------
     name : str
         Column name in the results table.
-    target : str
-        What it sets: ``robot.<dotted key>`` (the plant's true robot) or
-        ``<component>.<parameter>`` (passed to the master's ``sets``).
+    targets : tuple of str
+        What it sets, each ``robot.<dotted key>`` (the plant's true robot) or
+        ``<component>.<parameter>`` (passed to the master's ``sets``); all get the same value.
     kind : str
         ``values`` or ``linspace`` (a grid axis), ``uniform``, ``normal`` or ``choice`` (drawn).
     spec : tuple
@@ -69,7 +70,7 @@ class Parameter:
     """
 
     name: str
-    target: str
+    targets: tuple[str, ...]
     kind: str
     spec: tuple
     scale: bool = False
@@ -246,10 +247,11 @@ def _parse_parameter(name: str, table: Any, where: str) -> Parameter:
     if not isinstance(table, dict):
         raise StudyError(f"{where}: must be a table, got {table!r}")
     _check_unknown(table, ("set", "scale") + GRID_KINDS + DRAW_KINDS, where)
-    target = _require(table, "set", str, where)
-    if "." not in target:
+    given = _require(table, "set", (str, list), where)
+    targets = tuple(given) if isinstance(given, list) else (given,)
+    if not targets or any(not isinstance(t, str) or "." not in t for t in targets):
         raise StudyError(f"{where}.set: must be 'robot.<key>' or '<component>.<parameter>', "
-                         f"got {target!r}")
+                         f"or a list of them, got {given!r}")
     kinds = [k for k in GRID_KINDS + DRAW_KINDS if k in table]
     if len(kinds) != 1:
         raise StudyError(f"{where}: needs exactly one of {list(GRID_KINDS + DRAW_KINDS)}, "
@@ -257,26 +259,27 @@ def _parse_parameter(name: str, table: Any, where: str) -> Parameter:
     scale = table.get("scale", False)
     if not isinstance(scale, bool):
         raise StudyError(f"{where}.scale: must be true or false, got {scale!r}")
-    if scale and not target.startswith(ROBOT_PREFIX):
+    if scale and not all(t.startswith(ROBOT_PREFIX) for t in targets):
         raise StudyError(f"{where}.scale: only robot.<key> targets have a nominal value to scale")
     spec = _parse_distribution(kinds[0], table[kinds[0]], where)
-    return Parameter(name=name, target=target, kind=kinds[0], spec=spec, scale=scale)
+    return Parameter(name=name, targets=targets, kind=kinds[0], spec=spec, scale=scale)
 
 
 def _check_robot_targets(parameters: tuple[Parameter, ...], where: str) -> None:
     """Every robot target must name a parameter of models/robot.toml (checked by its loader)."""
     nominal = load_robot()
     for parameter in parameters:
-        if not parameter.target.startswith(ROBOT_PREFIX):
-            continue
-        key = parameter.target[len(ROBOT_PREFIX):]
-        try:
-            value = nominal[key]
-        except ParameterError:
-            raise StudyError(f"{where}.{parameter.name}.set: '{key}' is not a robot parameter "
-                             "(see models/robot.toml)") from None
-        if parameter.scale and isinstance(value, str):
-            raise StudyError(f"{where}.{parameter.name}.scale: '{key}' is not numeric")
+        for target in parameter.targets:
+            if not target.startswith(ROBOT_PREFIX):
+                continue
+            key = target[len(ROBOT_PREFIX):]
+            try:
+                value = nominal[key]
+            except ParameterError:
+                raise StudyError(f"{where}.{parameter.name}.set: '{key}' is not a robot "
+                                 "parameter (see models/robot.toml)") from None
+            if parameter.scale and isinstance(value, str):
+                raise StudyError(f"{where}.{parameter.name}.scale: '{key}' is not numeric")
 
 
 def _parse_plot(table: Any, columns: set[str], figures: set[str], where: str) -> Plot:
