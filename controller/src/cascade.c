@@ -428,7 +428,9 @@ rss6_status rss6_cascade_step(const rss6_cascade_config *config, rss6_cascade *c
     double pose[6];
     wanted_pose(config, cascade, before, pose);
     int clamped = rss6_check_pose(&config->model, &cascade->data, pose, NULL) != RSS6_OK;
-    if (!clamped) {
+    if (clamped) {
+        memset(cascade->model_acc, 0, sizeof cascade->model_acc); /* the command stops */
+    } else {
         memcpy(cascade->feasible_pose, pose, sizeof cascade->feasible_pose);
     }
     rss6_status status = crank_goal(config, cascade, cascade->feasible_pose, cascade->goal_rad);

@@ -183,14 +183,18 @@ int rss6_trajectory_read_csv(rss6_trajectory *tr, const char *path, char *messag
         return 1;
     }
     char line[1024];
-    int line_number = 0, n = 0, failed = 0;
+    int line_number = 0, n = 0, failed = 0, seen_header = 0;
     while (!failed && fgets(line, sizeof line, file) != NULL) {
         ++line_number;
         const char *cursor = line;
         while (isspace((unsigned char)*cursor)) {
             ++cursor;
         }
-        if (*cursor == '\0' || *cursor == '#' || isalpha((unsigned char)*cursor)) {
+        if (*cursor == '\0' || *cursor == '#') {
+            continue;
+        }
+        if (isalpha((unsigned char)*cursor) && !seen_header && n == 0) {
+            seen_header = 1;
             continue;
         }
         if (n == RSS6_TRAJECTORY_MAX_WAYPOINTS) {

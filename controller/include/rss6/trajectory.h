@@ -51,9 +51,9 @@ void rss6_trajectory_eval(const rss6_trajectory *trajectory, double t_s, double 
                           double yd[6], double ydd[6]);
 
 /* Read waypoints from a CSV file (file I/O, not for per-step use): one row per waypoint,
- * `t, x, y, z, roll, pitch, yaw` (s, m, rad); blank lines and lines starting with '#' or a
- * letter (a header) are skipped. Sets n_waypoints and the arrays; 0 on success, otherwise 1
- * and a message naming the file and line. */
+ * `t, x, y, z, roll, pitch, yaw` (s, m, rad). Blank lines, lines starting with '#' and one
+ * header line (starting with a letter, before the first row) are skipped. Sets n_waypoints
+ * and the arrays; 0 on success, otherwise 1 and a message naming the file and line. */
 int rss6_trajectory_read_csv(rss6_trajectory *trajectory, const char *path, char *message,
                              size_t size);
 
