@@ -71,22 +71,20 @@ static void platform_rnea(const rss6_model *model, const double q[6], const doub
 }
 
 /* One leg: crank (theta1), massless elbow body (theta2), rod (theta3). */
-static void leg_rnea(const rss6_model *model, int leg, const double theta[3], const double thetad[3],
+static void leg_rnea(const rss6_model *model, const rss6_leg_frame *geom, const double thetad[3],
                      const double thetadd[3], double tau[3])
 {
-    rss6i_leg geom;
     rss6i_leg_motion motion;
-    rss6i_leg_eval(model, leg, theta, &geom);
-    rss6i_leg_motion_eval(model, &geom, thetad, thetadd, &motion);
+    rss6i_leg_motion_eval(model, geom, thetad, thetadd, &motion);
 
     /* rod: COM at c + com_along d, inertia axial along d, transverse about any normal */
     double rod_com[3], rod_inertia[3][3], acc_rod[3], tangential[3], centripetal[3];
     double rod_force[3], rod_moment[3], lever[3], tip_moment[3];
-    v3_scale(model->rod_com_along_m, geom.d, rod_com);
+    v3_scale(model->rod_com_along_m, geom->d, rod_com);
     for (int i = 0; i < 3; ++i) {
         for (int j = 0; j < 3; ++j) {
             rod_inertia[i][j] = (model->rod_inertia_axial_kgm2 - model->rod_inertia_transverse_kgm2)
-                                    * geom.d[i] * geom.d[j]
+                                    * geom->d[i] * geom->d[j]
                                 + (i == j ? model->rod_inertia_transverse_kgm2 : 0.0);
         }
     }
@@ -101,15 +99,15 @@ static void leg_rnea(const rss6_model *model, int leg, const double theta[3], co
     for (int k = 0; k < 3; ++k) {
         tip_moment[k] = rod_moment[k] + lever[k]; /* about the crank tip */
     }
-    tau[2] = v3_dot(geom.n3, tip_moment);
-    tau[1] = v3_dot(geom.axis, tip_moment);
+    tau[2] = v3_dot(geom->n3, tip_moment);
+    tau[1] = v3_dot(geom->axis, tip_moment);
 
     /* crank: principal axes [e1, y_m, n1], COM along e1 */
-    const double *axes[3] = {geom.e1, geom.y_m, geom.n1};
+    const double *axes[3] = {geom->e1, geom->y_m, geom->n1};
     double crank_inertia[3][3], crank_com[3], acc_crank[3], crank_force[3], crank_moment[3];
     double crank_B[3], tip_lever[3];
     principal_inertia_B(model->crank_inertia_kgm2, axes, crank_inertia);
-    v3_scale(model->crank_com_along_m, geom.e1, crank_com);
+    v3_scale(model->crank_com_along_m, geom->e1, crank_com);
     v3_cross(motion.alpha_crank, crank_com, tangential);
     v3_centripetal(motion.omega_crank, crank_com, centripetal);
     for (int k = 0; k < 3; ++k) {
@@ -118,21 +116,22 @@ static void leg_rnea(const rss6_model *model, int leg, const double theta[3], co
     body_wrench(model, model->crank_mass_kg, crank_inertia, acc_crank, motion.omega_crank,
                 motion.alpha_crank, crank_force, crank_moment);
     v3_cross(crank_com, crank_force, lever);
-    v3_scale(model->crank_length_m, geom.e1, crank_B);
+    v3_scale(model->crank_length_m, geom->e1, crank_B);
     v3_cross(crank_B, rod_force, tip_lever);
     for (int k = 0; k < 3; ++k) {
         crank_moment[k] += lever[k] + tip_lever[k] + tip_moment[k]; /* about the motor point */
     }
-    tau[0] = v3_dot(geom.axis, crank_moment) + model->rotor_inertia_reflected_kgm2 * thetadd[0];
+    tau[0] = v3_dot(geom->axis, crank_moment) + model->rotor_inertia_reflected_kgm2 * thetadd[0];
 }
 
-static void rnea(const rss6_model *model, const double q[24], const double qd[24],
-                 const double qdd[24], double tau[24])
+/* RNEA with the legs' joint frames at q already in legs. */
+static void rnea(const rss6_model *model, const rss6_leg_frame legs[RSS6_N_LEGS],
+                 const double q[24], const double qd[24], const double qdd[24], double tau[24])
 {
     platform_rnea(model, q, qd, qdd, tau);
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
         const int row = RSS6_Q_LEG(leg, 0);
-        leg_rnea(model, leg, &q[row], &qd[row], &qdd[row], &tau[row]);
+        leg_rnea(model, &legs[leg], &qd[row], &qdd[row], &tau[row]);
     }
 }
 
@@ -146,7 +145,11 @@ rss6_status rss6_rnea(const rss6_model *model, rss6_data *data, const double q[2
     if (status != RSS6_OK) {
         return status;
     }
-    rnea(model, q, qd, qdd, data->tau_id);
+    rss6_leg_frame legs[RSS6_N_LEGS];
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        rss6i_leg_eval(model, leg, &q[RSS6_Q_LEG(leg, 0)], &legs[leg]);
+    }
+    rnea(model, legs, q, qd, qdd, data->tau_id);
     for (int i = 0; i < RSS6_N_Q; ++i) {
         tau_out[i] = data->tau_id[i];
     }
@@ -163,7 +166,7 @@ void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const
         }
         data->qdd[i] = sum;
     }
-    rnea(model, data->q, data->qd, data->qdd, data->tau_id);
+    rnea(model, data->legs, data->q, data->qd, data->qdd, data->tau_id);
     double projected[6]; /* G^T tau_ID */
     for (int j = 0; j < RSS6_N_POSE; ++j) {
         double sum = 0.0;
@@ -187,11 +190,12 @@ rss6_status rss6_expected_torques(const rss6_model *model, rss6_data *data, cons
         status = rss6i_pose_ik(model, data, y);
     }
     if (status == RSS6_OK) {
-        status = rss6i_jacobian(model, data, yd);
+        status = rss6i_jacobian(model, data);
     }
     if (status != RSS6_OK) {
         return status;
     }
+    rss6i_rates(model, data, yd);
     status = rss6i_gu_condition(model, data);
     if (cond_out != NULL) {
         *cond_out = data->cond;

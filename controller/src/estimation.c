@@ -48,10 +48,7 @@ rss6_status rss6_force_monitor(const rss6_model *model, rss6_data *data, const d
         return status;
     }
     rss6i_lu6_solve(data->Gu_lu, data->Gu_pivot, qd_a, out->pose_rate);
-    status = rss6i_jacobian(model, data, out->pose_rate); /* qd and g at the same pose */
-    if (status != RSS6_OK) {
-        return status;
-    }
+    rss6i_rates(model, data, out->pose_rate);
     rss6i_torques_from_jacobian(model, data, ydd, out->u);
     wrench_from_torques(data, tau_actual, out->u, out->wrench);
     for (int i = 0; i < RSS6_N_POSE; ++i) {

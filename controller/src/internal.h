@@ -54,20 +54,6 @@ static inline void v3_centripetal(const double omega[3], const double r[3], doub
     v3_cross(omega, t, out);
 }
 
-/* One leg's joint frame at angles theta (B components). Rotations: theta1, theta2 about
- * axis = -y_m; theta3 about n3 = u x y_m. */
-typedef struct rss6i_leg {
-    double axis[3];   /* -y_m: the crank and elbow joint axis */
-    double y_m[3];
-    double e1[3];     /* crank direction */
-    double n1[3];     /* e1 x y_m: crank-plane normal to e1 (lift direction of the tip) */
-    double u[3];      /* rod's projection direction in the crank plane */
-    double n3[3];     /* u x y_m: the tilt axis */
-    double d[3];      /* rod direction, crank tip to platform */
-    double tip_B[3];  /* crank tip c in B */
-    double s1, c1, s12, c12, s2, s3, c3;
-} rss6i_leg;
-
 /* Angular velocities and accelerations of a leg's bodies and its crank tip acceleration. */
 typedef struct rss6i_leg_motion {
     double omega_crank[3], alpha_crank[3];  /* crank (and tip) */
@@ -75,8 +61,9 @@ typedef struct rss6i_leg_motion {
     double acc_tip[3];                      /* crank tip c */
 } rss6i_leg_motion;
 
-void rss6i_leg_eval(const rss6_model *model, int leg, const double theta[3], rss6i_leg *out);
-void rss6i_leg_motion_eval(const rss6_model *model, const rss6i_leg *geom, const double thetad[3],
+/* Joint frame of a leg from its angles. */
+void rss6i_leg_eval(const rss6_model *model, int leg, const double theta[3], rss6_leg_frame *out);
+void rss6i_leg_motion_eval(const rss6_model *model, const rss6_leg_frame *geom, const double thetad[3],
                            const double thetadd[3], rss6i_leg_motion *out);
 
 int rss6i_all_finite(const double *values, int count);
@@ -103,14 +90,16 @@ double rss6i_cond6(const double a[6][6]);
 
 /* Fill data->q (no joint-limit check), data->pose; UNREACHABLE names the leg and joint. */
 rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double y[6]);
-/* From data->q: G, and when yd is not NULL qd = G yd and g; factorise G_u. */
-rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data, const double yd[6]);
+/* G from data->q and data->legs (set by rss6i_pose_ik); factorise G_u. */
+rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data);
+/* qd = G yd and g = dG/dt yd at the pose of the last rss6i_jacobian. */
+void rss6i_rates(const rss6_model *model, rss6_data *data, const double yd[6]);
 /* Scaled G_u condition from data->G into data->cond; SINGULAR above singularity_cond_max. */
 rss6_status rss6i_gu_condition(const rss6_model *model, rss6_data *data);
 /* Forward kinematics without the entry checks (see rss6_forward_kinematics). */
 rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
                                      const double q_a[6], const double y_guess[6], double y_out[6]);
-/* u from data->q, qd, G, g (rss6i_jacobian with yd done, G_u factorised) and ydd. */
+/* u from data->q, legs, qd, G, g (rss6i_jacobian and rss6i_rates done) and ydd. */
 void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const double ydd[6],
                                  double u_out[6]);
 

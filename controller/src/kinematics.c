@@ -25,20 +25,14 @@ static void motor_frame_column(const rss6_model *model, int leg, int col, double
            model->motor_frames_B[leg][2][col]);
 }
 
-void rss6i_leg_eval(const rss6_model *model, int leg, const double theta[3], rss6i_leg *out)
+/* Frame vectors from the sines and cosines already in out. */
+static void leg_frame_from_trig(const rss6_model *model, int leg, rss6_leg_frame *out)
 {
     double x_m[3], z_m[3];
     motor_frame_column(model, leg, 0, x_m);
     motor_frame_column(model, leg, 1, out->y_m);
     motor_frame_column(model, leg, 2, z_m);
     v3_scale(-1.0, out->y_m, out->axis);
-    out->s1 = sin(theta[0]);
-    out->c1 = cos(theta[0]);
-    out->s12 = sin(theta[0] + theta[1]);
-    out->c12 = cos(theta[0] + theta[1]);
-    out->s2 = sin(theta[1]);
-    out->s3 = sin(theta[2]);
-    out->c3 = cos(theta[2]);
     for (int k = 0; k < 3; ++k) {
         out->e1[k] = out->c1 * x_m[k] + out->s1 * z_m[k];
         out->n1[k] = -out->s1 * x_m[k] + out->c1 * z_m[k];
@@ -49,7 +43,19 @@ void rss6i_leg_eval(const rss6_model *model, int leg, const double theta[3], rss
     }
 }
 
-void rss6i_leg_motion_eval(const rss6_model *model, const rss6i_leg *geom, const double thetad[3],
+void rss6i_leg_eval(const rss6_model *model, int leg, const double theta[3], rss6_leg_frame *out)
+{
+    out->s1 = sin(theta[0]);
+    out->c1 = cos(theta[0]);
+    out->s12 = sin(theta[0] + theta[1]);
+    out->c12 = cos(theta[0] + theta[1]);
+    out->s2 = sin(theta[1]);
+    out->s3 = sin(theta[2]);
+    out->c3 = cos(theta[2]);
+    leg_frame_from_trig(model, leg, out);
+}
+
+void rss6i_leg_motion_eval(const rss6_model *model, const rss6_leg_frame *geom, const double thetad[3],
                            const double thetadd[3], rss6i_leg_motion *out)
 {
     double omega_elbow[3], tilt_rate[3], coriolis[3], crank_B[3], centripetal[3], tangential[3];
@@ -73,7 +79,7 @@ void rss6i_leg_motion_eval(const rss6_model *model, const rss6i_leg *geom, const
 
 /* Joint rates of one leg for a rod-end velocity v_B: solves J thetad = v_B with
  * J = [l1 n1 + l2 c3 n3, l2 c3 n3, l2 (c3 y_m - s3 u)], det J = l1 l2^2 c3^2 sin(theta2). */
-static void leg_solve(const rss6_model *model, int leg, const rss6i_leg *geom, const double v_B[3],
+static void leg_solve(const rss6_model *model, int leg, const rss6_leg_frame *geom, const double v_B[3],
                       double thetad[3])
 {
     double v_M[3];
@@ -88,9 +94,10 @@ static void leg_solve(const rss6_model *model, int leg, const rss6i_leg *geom, c
 }
 
 /* Closed form (paper, appendix A): theta3 from the out-of-plane component, then the planar
- * 2R problem in the crank plane with branch elbow = sign(sin theta2). */
+ * 2R problem in the crank plane with branch elbow = sign(sin theta2). The frame's sines and
+ * cosines follow algebraically (theta1 = atan2(v_z, v_x) - atan2(L s2, l1 + L c2)). */
 static rss6_status leg_ik(const rss6_model *model, rss6_data *data, int leg, const double p_B[3],
-                          double theta[3])
+                          double theta[3], rss6_leg_frame *frame)
 {
     double rel_B[3], v_M[3];
     v3_axpy(p_B, -1.0, model->base_points_B[leg], rel_B);
@@ -101,16 +108,26 @@ static rss6_status leg_ik(const rss6_model *model, rss6_data *data, int leg, con
         rss6i_set_failure(data, leg, RSS6_JOINT_TILT);
         return RSS6_ERR_UNREACHABLE;
     }
-    double L = l2 * sqrt(1.0 - s3 * s3);
-    double c2 = (v_M[0] * v_M[0] + v_M[2] * v_M[2] - l1 * l1 - L * L) / (2.0 * l1 * L);
+    double c3 = sqrt(1.0 - s3 * s3), L = l2 * c3;
+    double r2 = v_M[0] * v_M[0] + v_M[2] * v_M[2];
+    double c2 = (r2 - l1 * l1 - L * L) / (2.0 * l1 * L);
     if (!(fabs(c2) <= 1.0)) {
         rss6i_set_failure(data, leg, RSS6_JOINT_ELBOW);
         return RSS6_ERR_UNREACHABLE;
     }
     double s2 = model->elbow * sqrt(1.0 - c2 * c2);
-    theta[0] = wrap_angle(atan2(v_M[2], v_M[0]) - atan2(L * s2, l1 + L * c2));
+    double along = l1 + L * c2, across = L * s2; /* |(along, across)|^2 = r2 */
+    theta[0] = wrap_angle(atan2(v_M[2], v_M[0]) - atan2(across, along));
     theta[1] = atan2(s2, c2);
     theta[2] = asin(s3);
+    frame->c1 = (v_M[0] * along + v_M[2] * across) / r2;
+    frame->s1 = (v_M[2] * along - v_M[0] * across) / r2;
+    frame->c12 = frame->c1 * c2 - frame->s1 * s2;
+    frame->s12 = frame->s1 * c2 + frame->c1 * s2;
+    frame->s2 = s2;
+    frame->s3 = s3;
+    frame->c3 = c3;
+    leg_frame_from_trig(model, leg, frame);
     return RSS6_OK;
 }
 
@@ -129,7 +146,8 @@ rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double
         for (int k = 0; k < 3; ++k) {
             anchor_B[k] += y[k];
         }
-        rss6_status status = leg_ik(model, data, leg, anchor_B, &data->q[RSS6_Q_LEG(leg, 0)]);
+        rss6_status status = leg_ik(model, data, leg, anchor_B, &data->q[RSS6_Q_LEG(leg, 0)],
+                                    &data->legs[leg]);
         if (status != RSS6_OK) {
             return status;
         }
@@ -158,12 +176,8 @@ static rss6_status check_limits(const rss6_model *model, rss6_data *data)
             joint = RSS6_JOINT_ELBOW;
         } else if (outside(theta[2], model->rod_tilt_limits_rad)) {
             joint = RSS6_JOINT_TILT;
-        } else {
-            rss6i_leg geom;
-            rss6i_leg_eval(model, leg, theta, &geom);
-            if (v3_dot(geom.d, normal_B) < cos_cone) {
-                joint = RSS6_JOINT_PLATFORM_CONE;
-            }
+        } else if (v3_dot(data->legs[leg].d, normal_B) < cos_cone) {
+            joint = RSS6_JOINT_PLATFORM_CONE;
         }
         if (joint >= 0) {
             rss6i_set_failure(data, leg, joint);
@@ -173,32 +187,22 @@ static rss6_status check_limits(const rss6_model *model, rss6_data *data)
     return RSS6_OK;
 }
 
-rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data, const double yd[6])
+rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data)
 {
     double R[3][3], E[3][3];
     rss6i_pose_rotation(data->pose, R);
     rss6i_rate_matrix(data->pose, E);
-    double omega_B[3] = {0.0, 0.0, 0.0}, omega_dot_B[3] = {0.0, 0.0, 0.0};
-    if (yd != NULL) {
-        m3_apply(E, &yd[3], omega_B);
-        rss6i_rate_matrix_dot_times_rate(data->pose, yd, omega_dot_B);
-    }
     for (int i = 0; i < RSS6_N_POSE; ++i) {
         for (int j = 0; j < RSS6_N_POSE; ++j) {
             data->G[i][j] = i == j ? 1.0 : 0.0;
         }
-        if (yd != NULL) {
-            data->qd[i] = yd[i];
-            data->g[i] = 0.0;
-        }
     }
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
         const int row = RSS6_Q_LEG(leg, 0);
-        rss6i_leg geom;
-        rss6i_leg_eval(model, leg, &data->q[row], &geom);
-        if (fabs(geom.s2) < LEG_SINGULAR_EPS || fabs(geom.c3) < LEG_SINGULAR_EPS) {
-            rss6i_set_failure(data, leg, fabs(geom.s2) < LEG_SINGULAR_EPS ? RSS6_JOINT_ELBOW
-                                                                         : RSS6_JOINT_TILT);
+        const rss6_leg_frame *geom = &data->legs[leg];
+        if (fabs(geom->s2) < LEG_SINGULAR_EPS || fabs(geom->c3) < LEG_SINGULAR_EPS) {
+            rss6i_set_failure(data, leg, fabs(geom->s2) < LEG_SINGULAR_EPS ? RSS6_JOINT_ELBOW
+                                                                          : RSS6_JOINT_TILT);
             return RSS6_ERR_SINGULAR;
         }
         double anchor_B[3];
@@ -212,36 +216,10 @@ rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data, const doubl
                 double axis[3] = {E[0][j - 3], E[1][j - 3], E[2][j - 3]};
                 v3_cross(axis, anchor_B, column);
             }
-            leg_solve(model, leg, &geom, column, thetad);
+            leg_solve(model, leg, geom, column, thetad);
             for (int k = 0; k < 3; ++k) {
                 data->G[row + k][j] = thetad[k];
             }
-        }
-        if (yd != NULL) {
-            double v_end[3], acc_platform[3], acc_chain[3], residual[3], zero[3] = {0.0, 0.0, 0.0};
-            double rod_B[3], tangential[3], centripetal[3];
-            v3_cross(omega_B, anchor_B, v_end);
-            for (int k = 0; k < 3; ++k) {
-                v_end[k] += yd[k];
-            }
-            leg_solve(model, leg, &geom, v_end, &data->qd[row]);
-            /* g = J^{-1} (rod-end acceleration of the platform at ydd = 0
-             *              - rod-end acceleration of the chain at thetadd = 0). */
-            v3_cross(omega_dot_B, anchor_B, tangential);
-            v3_centripetal(omega_B, anchor_B, centripetal);
-            for (int k = 0; k < 3; ++k) {
-                acc_platform[k] = tangential[k] + centripetal[k];
-            }
-            rss6i_leg_motion motion;
-            rss6i_leg_motion_eval(model, &geom, &data->qd[row], zero, &motion);
-            v3_scale(model->rod_length_m, geom.d, rod_B);
-            v3_cross(motion.alpha_rod, rod_B, tangential);
-            v3_centripetal(motion.omega_rod, rod_B, centripetal);
-            for (int k = 0; k < 3; ++k) {
-                acc_chain[k] = motion.acc_tip[k] + tangential[k] + centripetal[k];
-                residual[k] = acc_platform[k] - acc_chain[k];
-            }
-            leg_solve(model, leg, &geom, residual, &data->g[row]);
         }
     }
     for (int i = 0; i < RSS6_N_POSE; ++i) {
@@ -251,6 +229,47 @@ rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data, const doubl
     }
     data->Gu_valid = rss6i_lu6(data->Gu_lu, data->Gu_pivot) == 0;
     return RSS6_OK;
+}
+
+void rss6i_rates(const rss6_model *model, rss6_data *data, const double yd[6])
+{
+    double R[3][3], E[3][3], omega_B[3], omega_dot_B[3], zero[3] = {0.0, 0.0, 0.0};
+    rss6i_pose_rotation(data->pose, R);
+    rss6i_rate_matrix(data->pose, E);
+    m3_apply(E, &yd[3], omega_B);
+    rss6i_rate_matrix_dot_times_rate(data->pose, yd, omega_dot_B);
+    for (int i = 0; i < RSS6_N_POSE; ++i) {
+        data->qd[i] = yd[i];
+        data->g[i] = 0.0;
+    }
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        const int row = RSS6_Q_LEG(leg, 0);
+        const rss6_leg_frame *geom = &data->legs[leg];
+        double anchor_B[3], v_end[3], acc_platform[3], residual[3];
+        double rod_B[3], tangential[3], centripetal[3];
+        m3_apply(R, model->platform_anchors_P[leg], anchor_B);
+        v3_cross(omega_B, anchor_B, v_end);
+        for (int k = 0; k < 3; ++k) {
+            v_end[k] += yd[k];
+        }
+        leg_solve(model, leg, geom, v_end, &data->qd[row]);
+        /* g = J^{-1} (rod-end acceleration of the platform at ydd = 0
+         *              - rod-end acceleration of the chain at thetadd = 0). */
+        v3_cross(omega_dot_B, anchor_B, tangential);
+        v3_centripetal(omega_B, anchor_B, centripetal);
+        for (int k = 0; k < 3; ++k) {
+            acc_platform[k] = tangential[k] + centripetal[k];
+        }
+        rss6i_leg_motion motion;
+        rss6i_leg_motion_eval(model, geom, &data->qd[row], zero, &motion);
+        v3_scale(model->rod_length_m, geom->d, rod_B);
+        v3_cross(motion.alpha_rod, rod_B, tangential);
+        v3_centripetal(motion.omega_rod, rod_B, centripetal);
+        for (int k = 0; k < 3; ++k) {
+            residual[k] = acc_platform[k] - (motion.acc_tip[k] + tangential[k] + centripetal[k]);
+        }
+        leg_solve(model, leg, geom, residual, &data->g[row]);
+    }
 }
 
 rss6_status rss6i_gu_condition(const rss6_model *model, rss6_data *data)
@@ -294,10 +313,13 @@ rss6_status rss6_loop_jacobian(const rss6_model *model, rss6_data *data, const d
         status = rss6i_pose_ik(model, data, y);
     }
     if (status == RSS6_OK) {
-        status = rss6i_jacobian(model, data, yd);
+        status = rss6i_jacobian(model, data);
     }
     if (status != RSS6_OK) {
         return status;
+    }
+    if (yd != NULL) {
+        rss6i_rates(model, data, yd);
     }
     for (int i = 0; i < RSS6_N_Q; ++i) {
         for (int j = 0; G_out != NULL && j < RSS6_N_POSE; ++j) {
@@ -322,7 +344,7 @@ rss6_status rss6_check_pose(const rss6_model *model, rss6_data *data, const doub
     }
     rss6_status limits = check_limits(model, data);
     int fail_leg = data->fail_leg, fail_joint = data->fail_joint;
-    status = rss6i_jacobian(model, data, NULL);
+    status = rss6i_jacobian(model, data);
     if (status == RSS6_OK) {
         status = rss6i_gu_condition(model, data);
         if (cond_out != NULL) {
@@ -355,7 +377,7 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
             residual[i] = wrap_angle(q_a[i] - data->q[RSS6_Q_LEG(i, 0)]);
             largest = fmax(largest, fabs(residual[i]));
         }
-        status = rss6i_jacobian(model, data, NULL);
+        status = rss6i_jacobian(model, data);
         if (status == RSS6_OK && largest <= FK_TOLERANCE_RAD) {
             status = rss6i_gu_condition(model, data);
             for (int i = 0; status == RSS6_OK && i < RSS6_N_POSE; ++i) {

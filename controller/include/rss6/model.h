@@ -54,11 +54,26 @@ typedef struct rss6_model {
     double gravity_B_mps2[3];                    /* gravity acceleration in B */
 } rss6_model;
 
+/* One leg's joint frame at its angles theta (B components), cached in rss6_data by IK.
+ * theta1 and theta2 turn about axis = -y_m, theta3 about n3 = u x y_m. */
+typedef struct rss6_leg_frame {
+    double axis[3];   /* -y_m: the crank and elbow joint axis */
+    double y_m[3];
+    double e1[3];     /* crank direction */
+    double n1[3];     /* e1 x y_m: in the crank plane, normal to e1 */
+    double u[3];      /* the rod's projection direction in the crank plane */
+    double n3[3];     /* u x y_m: the tilt axis */
+    double d[3];      /* rod direction, crank tip to platform */
+    double tip_B[3];  /* crank tip c in B */
+    double s1, c1, s12, c12, s2, s3, c3; /* sin/cos of theta1, theta1 + theta2, theta2, theta3 */
+} rss6_leg_frame;
+
 /* Workspace and results of the last evaluation. Fields are private to the core: read results
  * through the functions' outputs and rss6_data_failure(). */
 typedef struct rss6_data {
     double pose[RSS6_N_POSE];               /* last evaluated pose y */
     double q[RSS6_N_Q];                     /* gamma(y) */
+    rss6_leg_frame legs[RSS6_N_LEGS];       /* joint frames at q */
     double qd[RSS6_N_Q];
     double qdd[RSS6_N_Q];
     double G[RSS6_N_Q][RSS6_N_POSE];        /* dgamma/dy */
