@@ -13,13 +13,13 @@ from distributed import Client
 
 from cosim.sweep import load_study, run_study
 from cosim.sweep.engine import JOURNAL_NAME, read_journal
-from cosim.sweep.probe import impedance_step
 
 DASK = [sys.executable, "-m", "distributed.cli"]
 STUDY = """
 [study]
 name = "probe_cluster"
 scenario = "wrench_static"
+runner = "cosim.sweep.probe:impedance_step"
 samples = {samples}
 seed = 3
 
@@ -104,8 +104,8 @@ def write_study(tmp_path, samples, steps):
 def test_cluster_table_equals_in_process_table(cluster, tmp_path):
     client, _ = cluster
     study = write_study(tmp_path, samples=3, steps=20_000)
-    here = run_study(study, tmp_path / "here", run_one=impedance_step)
-    there = run_study(study, tmp_path / "there", client, run_one=impedance_step)
+    here = run_study(study, tmp_path / "here")
+    there = run_study(study, tmp_path / "there", client)
     assert there.executed == here.executed == 12
     assert not there.failed
     assert there.table.read_text() == here.table.read_text()
@@ -119,7 +119,7 @@ def test_killed_worker_loses_no_run(cluster, tmp_path):
     out = tmp_path / "killed"
     finished = {}
     thread = threading.Thread(target=lambda: finished.update(
-        result=run_study(study, out, client, run_one=impedance_step)))
+        result=run_study(study, out, client)))
     thread.start()
     try:
         deadline = time.monotonic() + 60
@@ -138,5 +138,5 @@ def test_killed_worker_loses_no_run(cluster, tmp_path):
     assert [r["run_id"] for r in result.records] == list(range(24))
     assert not result.failed, result.failed
     assert len({r["worker"] for r in result.records}) == 2   # the dead worker had done some
-    expected = run_study(study, tmp_path / "here", run_one=impedance_step)
+    expected = run_study(study, tmp_path / "here")
     assert result.table.read_text() == expected.table.read_text()

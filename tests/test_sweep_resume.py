@@ -3,12 +3,12 @@ import csv
 
 from cosim.sweep import load_study, run_study
 from cosim.sweep.engine import JOURNAL_NAME
-from cosim.sweep.probe import impedance_step
 
 STUDY = """
 [study]
 name = "probe_resume"
 scenario = "wrench_static"
+runner = "cosim.sweep.probe:impedance_step"
 samples = 2
 seed = 5
 
@@ -38,7 +38,7 @@ def rows(path):
 
 def test_failed_run_is_a_row_with_its_error_and_parameters(tmp_path):
     study = load(tmp_path)
-    result = run_study(study, tmp_path / "out", run_one=impedance_step)
+    result = run_study(study, tmp_path / "out")
     table = rows(result.table)
     assert [row["run_id"] for row in table] == [str(i) for i in range(6)]
     failed = [row for row in table if row["status"] == "failed"]
@@ -50,7 +50,7 @@ def test_failed_run_is_a_row_with_its_error_and_parameters(tmp_path):
 
 def test_missing_figure_fails_the_run_naming_the_key(tmp_path):
     study = load(tmp_path, STUDY.replace('peak_m = "peak_m"', 'peak_m = "peak_mm"'))
-    result = run_study(study, tmp_path / "out", run_one=impedance_step)
+    result = run_study(study, tmp_path / "out")
     assert len(result.failed) == 6
     ran = [r for r in result.failed if r["mass"] != 0.0]
     assert len(ran) == 4
@@ -60,23 +60,23 @@ def test_missing_figure_fails_the_run_naming_the_key(tmp_path):
 def test_resume_skips_finished_runs_and_retries_failed_ones(tmp_path):
     study = load(tmp_path)
     out = tmp_path / "out"
-    complete = run_study(study, out, run_one=impedance_step)
+    complete = run_study(study, out)
     journal = out / JOURNAL_NAME
     lines = journal.read_text().splitlines()
     # an interrupted session: three records written, the fourth cut short by the crash
     journal.write_text("\n".join(lines[:3]) + "\n" + lines[3][:20])
-    resumed = run_study(study, out, run_one=impedance_step)
+    resumed = run_study(study, out)
     assert resumed.executed == 4   # run 2 (failed) and runs 3 to 5
     assert resumed.table.read_text() == complete.table.read_text()
-    again = run_study(study, out, run_one=impedance_step)
+    again = run_study(study, out)
     assert again.executed == len(complete.failed) == 2
     assert again.table.read_text() == complete.table.read_text()
 
 
 def test_changed_design_reruns_the_changed_runs_only(tmp_path):
     out = tmp_path / "out"
-    run_study(load(tmp_path), out, run_one=impedance_step)
+    run_study(load(tmp_path), out)
     changed = load(tmp_path, STUDY.replace("values = [1.0, 0.0, 2.0]", "values = [1.0, 0.0, 3.0]"))
-    result = run_study(changed, out, run_one=impedance_step)
+    result = run_study(changed, out)
     assert result.executed == 2 + 2   # the two mass = 3.0 runs and the two failed ones
     assert [r["mass"] for r in result.records] == [1.0, 1.0, 0.0, 0.0, 3.0, 3.0]

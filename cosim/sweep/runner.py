@@ -12,8 +12,8 @@ from models.params import load_robot
 from .design import design_runs, run_sets
 from .engine import (JOURNAL_NAME, STATUS_OK, Execution, FmuShipment, Progress,
                      RunFunction, drop_partial_record, execute_in_process, execute_on_client, pending_runs,
-                     read_journal, scenario_fmus)
-from .study import DEFAULT_RUNNER, Study, resolve_runner
+                     read_journal, run_scenario, scenario_fmus)
+from .study import Study, resolve_runner
 from .table import TABLE_NAME, write_table
 
 
@@ -60,8 +60,8 @@ def run_study(study: Study, out_dir: Path, client: Any = None,
         the study's ``runner``.
     fmus : mapping, optional
         Component -> FMU file to ship to each worker once; the run function gets the worker's
-        local copies as ``swaps``. By default, on a cluster with the study's default runner
-        (the master), the FMUs of the scenario's system.
+        local copies as ``swaps``. By default, on a cluster with the master as run function,
+        the FMUs of the scenario's system.
     progress : text stream, optional
         Where to show progress (nothing is shown without it).
 
@@ -80,7 +80,7 @@ def run_study(study: Study, out_dir: Path, client: Any = None,
     if run_one is None:
         run_one = resolve_runner(study.runner, f"{study.name}: study.runner")
     execution = Execution(scenario=study.scenario, figures=study.figures, run_one=run_one)
-    if fmus is None and client is not None and study.runner == DEFAULT_RUNNER:
+    if fmus is None and client is not None and run_one is run_scenario:
         fmus = scenario_fmus(study.scenario)
     if client is not None and fmus:
         client.register_plugin(FmuShipment(fmus), name=FmuShipment.name)
