@@ -193,11 +193,12 @@ def _run_with_faults(parameters, n_steps=400, seed_registers=5):
         # The start-up read: what the host holds before the first cycle.
         history.append((None, None, bus.get_array("position"), bus.get_array("current"),
                         bus.get("error_count"), bus.get("injected_faults"), bus.get("bus_ok")))
-        ticks, currents = [2048] * 6, [2048] * 6
+        assert n_steps * 9 < 4000
+        ticks, currents = [10] * 6, [10] * 6
         for k in range(n_steps):
-            # Never the previous value, so a held value is always recognisable.
-            ticks = [(t + 1 + rng.randrange(4095)) % 4096 for t in ticks]
-            currents = [(c + 1 + rng.randrange(4095)) % 4096 for c in currents]
+            # Strictly increasing registers: no value repeats, so a held one is recognisable.
+            ticks = [t + 1 + rng.randrange(9) for t in ticks]
+            currents = [c + 1 + rng.randrange(9) for c in currents]
             bus.set_array("dxl_present_position", ticks)
             bus.set_array("dxl_current", currents)
             bus.step(PERIOD_S)
@@ -220,10 +221,10 @@ def test_faults_counted_match_injected_and_no_corrupted_value_delivered():
             fresh_position, _, _, fresh_current = _expected_joint_values(ticks[i], 0, 0, currents[i], i)
             if positions[i] != pytest.approx(fresh_position, abs=1e-12):
                 # Not from this cycle's registers: must be exactly the last good value.
-                assert previous_positions is not None and positions[i] == previous_positions[i]
+                assert positions[i] == previous_positions[i]
                 held += 1
             if amps[i] != pytest.approx(fresh_current, abs=1e-12):
-                assert previous_currents is not None and amps[i] == previous_currents[i]
+                assert amps[i] == previous_currents[i]
                 held += 1
         # Every failed reply shows as exactly one held value.
         assert held == errors - previous_errors
