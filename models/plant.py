@@ -398,8 +398,8 @@ class Rss6PlantSim:
         settings = exu.SimulationSettings()
         settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
         settings.linearSolver.reuseAnalyzedPattern = True
-        settings.solutionSettings.writeSolutionToFile = False
-        settings.solutionSettings.sensorsWritePeriod = 1e9
+        settings.solution.file.write = False
+        settings.solution.sensors.writePeriod = 1e9
         settings.timeIntegration.verboseMode = 0
         settings.timeIntegration.generalizedAlpha.spectralRadius = self.spectral_radius
         settings.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
@@ -538,9 +538,13 @@ class Rss6PlantSim:
         point_B = np.zeros(3)
         if body != BODY_NONE:
             point_B = self.body_point_B(body - 1, self.inputs["ext_point"])
-            force[body - 1] += self.inputs["ext_force"]
-            torque[body - 1] += self.inputs["ext_torque"] + np.cross(
+            moment = self.inputs["ext_torque"] + np.cross(
                 point_B - self._com_B[body - 1], self.inputs["ext_force"])
+            if body >= BODY_FIRST_ROD:   # the rod's spin is idle: drop the axial moment
+                axis = self._rot_B[body - 1][:, 0]
+                moment = moment - (moment @ axis) * axis
+            force[body - 1] += self.inputs["ext_force"]
+            torque[body - 1] += moment
         contact_body, contact_point, contact_force = BODY_NONE, np.zeros(3), np.zeros(3)
         if self.obstacle.kind != "none":
             probes = self._points_B("probes")
@@ -605,18 +609,17 @@ class Rss6PlantSim:
 
     def _solve(self, t: float, h: float) -> None:
         solver, settings = self._solver, self._settings
-        if not self._solver_ready or abs(h - settings.timeIntegration.endTime
-                                         / settings.timeIntegration.numberOfSteps) > 1e-15:
+        if not self._solver_ready:
             settings.timeIntegration.startTime = t
             settings.timeIntegration.endTime = t + h
             settings.timeIntegration.numberOfSteps = 1
-            if self._solver_ready:
-                solver.FinalizeSolver(self._mbs, settings)
             solver.InitializeSolver(self._mbs, settings)
             self._solver_ready = True
         solver.it.startTime = t
         solver.it.endTime = t + h
         solver.it.currentTime = t
+        solver.it.numberOfSteps = 1
+        solver.it.currentStepSize = h
         if not solver.SolveSteps(self._mbs, settings):
             raise PlantError(f"do_step: Exudyn solver did not converge at t = {t:.6f} s")
 
