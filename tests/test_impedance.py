@@ -134,5 +134,5 @@ def test_larger_stiffness_deflects_less():
 def test_bad_parameters_are_named(mass, damping, stiffness, named):
     masses, dampings, stiffnesses = [1.0] * 6, [10.0] * 6, [100.0] * 6
     masses[3], dampings[3], stiffnesses[3] = mass, damping, stiffness
-    with pytest.raises(CascadeConfigurationError, match=f"axis 4.*{named}"):
+    with pytest.raises(CascadeConfigurationError, match=rf"controller.impedance.{named}\[4\]"):
         Impedance(masses, dampings, stiffnesses, PERIOD_S)

@@ -46,22 +46,26 @@ int rss6_impedance_init(rss6_impedance *impedance, const double mass[6],
                         const double damping[6], const double stiffness[6], double period_s,
                         char *message, size_t size)
 {
-    const char *problem = NULL;
+    const char *field = NULL, *problem = NULL;
     int axis = 0;
     if (!(period_s > 0.0) || !isfinite(period_s)) {
-        problem = "period_s must be positive and finite";
+        snprintf(message, size, "bus.control_period_s: must be positive and finite");
+        return 1;
     }
     for (; problem == NULL && axis < 6; ++axis) {
         if (!(mass[axis] > 0.0) || !isfinite(mass[axis])) {
-            problem = "mass must be positive and finite";
+            field = "mass";
+            problem = "must be positive and finite";
         } else if (!(damping[axis] >= 0.0) || !isfinite(damping[axis])) {
-            problem = "damping must be >= 0 and finite";
+            field = "damping";
+            problem = "must be >= 0 and finite";
         } else if (!(stiffness[axis] > 0.0) || !isfinite(stiffness[axis])) {
-            problem = "stiffness must be positive and finite";
+            field = "stiffness";
+            problem = "must be positive and finite";
         }
     }
     if (problem != NULL) {
-        snprintf(message, size, "controller.impedance: axis %d (1-based): %s", axis, problem);
+        snprintf(message, size, "controller.impedance.%s[%d]: %s", field, axis, problem);
         return 1;
     }
     memcpy(impedance->mass, mass, sizeof impedance->mass);

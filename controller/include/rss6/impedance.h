@@ -34,8 +34,9 @@ typedef struct rss6_impedance_state {
     double deviation_acc[6];   /* e'' at the new state, under the last wrench */
 } rss6_impedance_state;
 
-/* Fill and discretise. 0 on success; 1 and a message naming the bad axis otherwise
- * (M or K not positive, D negative, h not positive, anything non-finite). */
+/* Fill and discretise. 0 on success; 1 and a message naming the bad parameter otherwise,
+ * e.g. "controller.impedance.mass[2]: ..." (1-based axis; M or K not positive, D negative,
+ * h not positive, anything non-finite). */
 int rss6_impedance_init(rss6_impedance *impedance, const double mass[6],
                         const double damping[6], const double stiffness[6], double period_s,
                         char *message, size_t size);

@@ -1,0 +1,197 @@
+"""CascadeController.fmu: validation, parameters from robot.toml, FMU vs Python core, faults."""
+import math
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy import extract
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy import calloc, free
+from fmpy.util import read_csv, write_csv
+from fmpy.validation import validate_fmu
+from numpy.testing import assert_allclose
+
+from controller.cascade import CascadeController, Mode
+from controller.core import model_from_robot
+from models.params import load_robot
+from rss6.paths import FMU_BUILD_DIR
+from test_monitor import IdealServoPlant
+
+FMU = FMU_BUILD_DIR / "CascadeController.fmu"
+ROBOT = load_robot()
+PERIOD_S = ROBOT["bus.control_period_s"]
+OUTPUT_ARRAYS = {"goal_position": "goal_position_rad", "wrench_est": "wrench_est",
+                 "pose_cmd": "pose_cmd", "tau_expected": "tau_expected_Nm",
+                 "tau_diff": "tau_diff_Nm"}
+
+
+def names(prefix):
+    return [f"{prefix}[{i}]" for i in range(1, 7)]
+
+
+def test_fmu_validates_without_problems():
+    assert validate_fmu(str(FMU)) == []
+
+
+def test_every_variable_has_a_description_and_every_real_a_unit():
+    for variable in read_model_description(str(FMU)).modelVariables:
+        assert variable.description, variable.name
+        if variable.type == "Real":
+            assert variable.unit, variable.name
+
+
+def test_parameter_start_values_equal_robot_toml():
+    checked = 0
+    for variable in read_model_description(str(FMU)).modelVariables:
+        if variable.causality != "parameter":
+            continue
+        key, _, index = variable.name.partition("[")
+        if key == "controller.trajectory.waypoint_file":
+            assert variable.start == ""
+            continue
+        value = ROBOT[key]
+        expected = value[int(index[:-1]) - 1] if index else value
+        if isinstance(expected, str):
+            assert variable.start == expected, variable.name
+        else:
+            assert float(variable.start) == float(expected), variable.name
+        checked += 1
+    assert checked > 100
+
+
+def test_nominal_model_built_in_c_equals_the_core_binding():
+    from_c = CascadeController(ROBOT).model()
+    from_python = model_from_robot(ROBOT)
+    for field, _ in from_c._fields_:
+        a, b = getattr(from_c, field), getattr(from_python, field)
+        if isinstance(a, (int, float)):
+            assert a == pytest.approx(b, rel=1e-15, abs=1e-15), field
+        else:
+            assert_allclose(np.ctypeslib.as_array(a), np.ctypeslib.as_array(b), rtol=0,
+                            atol=1e-15, err_msg=field)
+
+
+def record_python_run(seconds):
+    """Drive the Python cascade with the ideal plant and a push; inputs and outputs per step."""
+    controller = CascadeController(ROBOT, kind="circle")
+    plant = IdealServoPlant(noise_A=ROBOT["servo.current_unit_A"], seed=5)
+    goal = controller.reset()
+    inputs, outputs = [], []
+    for k in range(int(round(seconds / PERIOD_S))):
+        t = k * PERIOD_S
+        force = np.array([0.0, 6.0, 0.0]) if 0.3 <= t < 0.6 else np.zeros(3)
+        measured = plant.measure(goal, force)
+        out = controller.step(*measured)
+        goal = out["goal_position_rad"]
+        inputs.append((t, *np.concatenate(measured)))
+        outputs.append(out)
+    return inputs, outputs
+
+
+def test_fmu_on_recorded_inputs_equals_the_python_core(tmp_path):
+    inputs, expected = record_python_run(1.0)
+    columns = [("time", float)] + [(n, float) for p in ("position", "velocity", "current")
+                                   for n in names(p)]
+    csv_path = tmp_path / "inputs.csv"
+    write_csv(str(csv_path), np.array(inputs, dtype=columns))
+    result = simulate_fmu(str(FMU), stop_time=len(inputs) * PERIOD_S, step_size=PERIOD_S,
+                          output_interval=PERIOD_S, input=read_csv(str(csv_path)),
+                          start_values={"controller.trajectory.kind": "circle"},
+                          output=[n for p in OUTPUT_ARRAYS for n in names(p)] + ["mode"])
+    assert {Mode.COLLISION_STOP, Mode.COMPLIANT, Mode.RECOVERING} <= {o["mode"] for o in expected}
+    # row k + 1 holds the outputs of the step that started at t_k
+    rows = result[1:len(expected) + 1]
+    assert_allclose(rows["mode"], [o["mode"] for o in expected], atol=0)
+    for prefix, key in OUTPUT_ARRAYS.items():
+        fmu_values = np.column_stack([rows[n] for n in names(prefix)])
+        assert_allclose(fmu_values, [o[key] for o in expected], rtol=1e-9, atol=1e-12,
+                        err_msg=prefix)
+
+
+def test_waypoint_file_is_an_fmu_parameter(tmp_path):
+    path = tmp_path / "waypoints.csv"
+    path.write_text("t,x,y,z,roll,pitch,yaw\n0.1,0.005,0,0.25,0,0,0\n")
+    # No plant: the measured cranks sit at home and the monitor is made deaf.
+    start_values = {"controller.trajectory.kind": "waypoints",
+                    "controller.trajectory.waypoint_file": str(path),
+                    "controller.monitor.force_threshold_on": 1e6,
+                    "controller.monitor.force_threshold_off": 1e5,
+                    "controller.monitor.moment_threshold_on": 1e6,
+                    "controller.monitor.moment_threshold_off": 1e5}
+    home_goal = CascadeController(ROBOT).reset()
+    start_values.update(zip(names("position"), home_goal))
+    result = simulate_fmu(str(FMU), stop_time=0.2, step_size=PERIOD_S,
+                          start_values=start_values, output=["pose_cmd[1]", "mode"])
+    assert np.all(result["mode"] == Mode.TRACKING)
+    assert result["pose_cmd[1]"][-1] == pytest.approx(0.005, abs=1e-15)
+
+
+def run_logged(**kwargs):
+    messages = []
+
+    def logger(component, instance, status, category, message):
+        messages.append(message.decode())
+
+    with pytest.raises(Exception):
+        simulate_fmu(str(FMU), stop_time=0.01, step_size=PERIOD_S, logger=logger, **kwargs)
+    return " ".join(messages)
+
+
+@pytest.mark.parametrize("name, value", [("controller.impedance.mass[2]", -1.0),
+                                         ("controller.impedance.damping[5]", -0.1),
+                                         ("controller.monitor.collision_window", 0.001),
+                                         ("controller.trajectory.kind", "spiral")])
+def test_bad_parameters_fail_initialisation_with_a_named_message(name, value):
+    log = run_logged(start_values={name: value})
+    assert name in log
+
+
+def instantiate(messages):
+    """A stepping FMU2Slave whose log messages go to `messages`."""
+    description = read_model_description(str(FMU))
+
+    def log(component, instance, status, category, message):
+        messages.append(message.decode())
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(log)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(FMU)),
+                      modelIdentifier=description.coSimulation.modelIdentifier,
+                      instanceName="controller")
+    slave.instantiate(callbacks=callbacks, loggingOn=True)
+    slave.keep_alive = (callbacks, log)
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    slave.vrs = {v.name: v.valueReference for v in description.modelVariables}
+    return slave
+
+
+def test_step_size_must_be_a_multiple_of_the_control_period():
+    messages = []
+    slave = instantiate(messages)
+    with pytest.raises(Exception):
+        slave.doStep(0.0, 1.5 * PERIOD_S)
+    assert "not a whole multiple of bus.control_period_s" in " ".join(messages)
+    slave.freeInstance()
+
+
+def test_nonfinite_input_faults_holds_and_is_logged():
+    messages = []
+    slave = instantiate(messages)
+    vrs = slave.vrs
+    home_goal = slave.getReal([vrs[n] for n in names("goal_position")])
+    slave.setReal([vrs[n] for n in names("position")], home_goal)
+    slave.doStep(0.0, PERIOD_S)
+    goal = slave.getReal([vrs[n] for n in names("goal_position")])
+    slave.setReal([vrs["current[4]"]], [math.nan])
+    with pytest.raises(Exception):
+        slave.doStep(PERIOD_S, PERIOD_S)
+    assert slave.getInteger([vrs["mode"]]) == [Mode.FAULT]
+    assert slave.getReal([vrs[n] for n in names("goal_position")]) == goal
+    assert "current[4]" in " ".join(messages)
+    slave.terminate()
+    slave.freeInstance()
