@@ -104,9 +104,10 @@ def test_condition_threshold_is_the_model_s(robot):
     assert caught.value.cond == pytest.approx(cond, rel=1e-12)
 
 
-def test_forward_kinematics_of_impossible_crank_angles(robot, core):
-    with pytest.raises((UnreachablePose, NoConvergence), match="crank angles"):
-        core.forward_kinematics(np.full(6, 1.5), robot.home_pose)
+def test_forward_kinematics_from_an_unreachable_guess(robot, core):
+    crank_angles = core.ik(robot.home_pose)[6::3]
+    with pytest.raises(UnreachablePose, match=r"from pose guess \[.*0\.6.*\], leg \d"):
+        core.forward_kinematics(crank_angles, [0.0, 0.0, 0.6, 0.0, 0.0, 0.0])
 
 
 def test_wrench_needs_an_evaluated_pose(robot):

@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from controller.core import ControllerCore
+from controller.core import ControllerCore, UnreachablePose
 from models.params import load_robot
 
 ROTATION_SPAN_RAD = 0.05
@@ -44,8 +44,8 @@ def leg_chain(robot, leg, theta):
     return tip, tip + robot["geometry.rod_length"] * rod
 
 
-def workspace_poses(robot, count, seed):
-    """Random poses in the design cylinder about home with small rotations."""
+def workspace_poses(robot, count, seed, rotation_span_rad=ROTATION_SPAN_RAD):
+    """Random poses in the design cylinder about home with rotations within the span."""
     rng = np.random.default_rng(seed)
     radius = 0.5 * robot["workspace.cylinder_diameter"] * np.sqrt(rng.uniform(size=count))
     azimuth = rng.uniform(0.0, 2.0 * np.pi, size=count)
@@ -54,7 +54,7 @@ def workspace_poses(robot, count, seed):
     poses[:, 0] += radius * np.cos(azimuth)
     poses[:, 1] += radius * np.sin(azimuth)
     poses[:, 2] += height
-    poses[:, 3:] += rng.uniform(-ROTATION_SPAN_RAD, ROTATION_SPAN_RAD, size=(count, 3))
+    poses[:, 3:] += rng.uniform(-rotation_span_rad, rotation_span_rad, size=(count, 3))
     return poses
 
 
@@ -99,6 +99,20 @@ def test_core_forward_kinematics_inverts_ik(robot, core):
         crank_angles = core.ik(pose)[6::3]
         recovered = core.forward_kinematics(crank_angles, robot.home_pose)
         assert_allclose(recovered, pose, rtol=0, atol=1e-11)
+
+
+def test_core_forward_kinematics_from_a_far_guess(robot, core):
+    # large rotations: plain Newton from home overshoots out of reach; the step is halved
+    solved = 0
+    for pose in workspace_poses(robot, 300, seed=9, rotation_span_rad=0.3):
+        try:
+            crank_angles = core.ik(pose, check_limits=False)[6::3]
+        except UnreachablePose:
+            continue  # the sample left the reachable set
+        recovered = core.forward_kinematics(crank_angles, robot.home_pose)
+        assert_allclose(recovered, pose, rtol=0, atol=1e-10)
+        solved += 1
+    assert solved > 250
 
 
 def test_loop_jacobian_matches_central_differences(robot, core):

@@ -6,6 +6,7 @@
 
 #define FK_MAX_ITERATIONS 50
 #define FK_TOLERANCE_RAD 1e-12
+#define FK_MAX_HALVINGS 30
 #define LEG_SINGULAR_EPS 1e-9
 
 static double wrap_angle(double angle)
@@ -361,16 +362,27 @@ rss6_status rss6_check_pose(const rss6_model *model, rss6_data *data, const doub
 rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
                                      const double q_a[6], const double y_guess[6], double y_out[6])
 {
-    rss6_status status = RSS6_OK;
-    double y[6];
+    double y[6], y_last[6], step[6];
     for (int i = 0; i < RSS6_N_POSE; ++i) {
-        y[i] = y_guess[i];
+        y[i] = y_last[i] = y_guess[i];
+        step[i] = 0.0;
     }
     data->fk_iterations = 0;
-    while (status == RSS6_OK) {
-        status = rss6i_pose_ik(model, data, y);
+    int halvings = 0;
+    for (;;) {
+        rss6_status status = rss6i_pose_ik(model, data, y);
+        if (status == RSS6_ERR_UNREACHABLE && data->fk_iterations > 0
+            && halvings < FK_MAX_HALVINGS) {
+            /* Newton overshot out of reach: back off along the same step. */
+            halvings += 1;
+            for (int i = 0; i < RSS6_N_POSE; ++i) {
+                step[i] *= 0.5;
+                y[i] = y_last[i] + step[i];
+            }
+            continue;
+        }
         if (status != RSS6_OK) {
-            break;
+            return status;
         }
         double residual[6], largest = 0.0;
         for (int i = 0; i < RSS6_N_LEGS; ++i) {
@@ -391,16 +403,17 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
         if (status == RSS6_OK && data->fk_iterations == FK_MAX_ITERATIONS) {
             status = RSS6_ERR_NO_CONVERGENCE;
         }
-        if (status == RSS6_OK) {
-            double step[6];
-            rss6i_lu6_solve(data->Gu_lu, data->Gu_pivot, residual, step);
-            for (int i = 0; i < RSS6_N_POSE; ++i) {
-                y[i] += step[i];
-            }
-            data->fk_iterations += 1;
+        if (status != RSS6_OK) {
+            return status;
         }
+        rss6i_lu6_solve(data->Gu_lu, data->Gu_pivot, residual, step);
+        for (int i = 0; i < RSS6_N_POSE; ++i) {
+            y_last[i] = y[i];
+            y[i] += step[i];
+        }
+        data->fk_iterations += 1;
+        halvings = 0;
     }
-    return status;
 }
 
 rss6_status rss6_forward_kinematics(const rss6_model *model, rss6_data *data,
