@@ -246,16 +246,19 @@ class ControllerCore:
         self._data = ctypes.create_string_buffer(self._lib.rss6_data_size())
         self._lib.rss6_data_init(self._data)
 
-    def _call(self, name: str, *arguments, context: str,
+    def _call(self, name: str, *arguments, context: tuple[tuple[str, np.ndarray], ...],
               cond: ctypes.c_double | None = None, accept: tuple[int, ...] = ()) -> None:
         """Call a core function on the model and workspace; raise its status as an error
-        unless it is OK or one of ``accept``."""
+        unless it is OK or one of ``accept``. ``context``: (label, array) pairs the message
+        names, formatted only on failure."""
         status = getattr(self._lib, name)(ctypes.byref(self._model), self._data, *arguments)
         if status == 0 or status in accept:
             return
         leg, joint = ctypes.c_int(), ctypes.c_int()
         self._lib.rss6_data_failure(self._data, ctypes.byref(leg), ctypes.byref(joint))
-        message = f"{name}: {self._lib.rss6_status_name(status).decode()} at {context}"
+        where = ", ".join(f"{label} " + np.array2string(values, precision=6, separator=", ")
+                              for label, values in context)
+        message = f"{name}: {self._lib.rss6_status_name(status).decode()} at {where}"
         if leg.value >= 0:
             message += f", leg {leg.value + 1}"
             if joint.value >= 0:
@@ -269,10 +272,6 @@ class ControllerCore:
             raise SingularConfiguration(message, value)
         raise error(message)
 
-    @staticmethod
-    def _describe(name: str, values: np.ndarray) -> str:
-        return f"{name} " + np.array2string(values, precision=6, separator=", ")
-
     def ik(self, pose, check_limits: bool = True) -> np.ndarray:
         """Spanning-tree coordinates q = γ(y) (24).
 
@@ -285,7 +284,7 @@ class ControllerCore:
         """
         pose = _vector(pose, 6, "pose")
         q = np.empty(24)
-        self._call("rss6_ik", pose, q, context=self._describe("pose", pose),
+        self._call("rss6_ik", pose, q, context=(("pose", pose),),
                    accept=() if check_limits else (_JOINT_LIMIT_STATUS,))
         return q
 
@@ -296,7 +295,7 @@ class ControllerCore:
         G = np.empty((24, 6))
         g = np.empty(24)
         self._call("rss6_loop_jacobian", pose, pose_rate, G, g,
-                   context=self._describe("pose", pose))
+                   context=(("pose", pose),))
         return G, g
 
     def check_pose(self, pose) -> float:
@@ -304,7 +303,7 @@ class ControllerCore:
         pose = _vector(pose, 6, "pose")
         cond = ctypes.c_double(math.inf)
         self._call("rss6_check_pose", pose, ctypes.byref(cond),
-                   context=self._describe("pose", pose), cond=cond)
+                   context=(("pose", pose),), cond=cond)
         return cond.value
 
     def forward_kinematics(self, crank_angles, pose_guess) -> np.ndarray:
@@ -313,15 +312,14 @@ class ControllerCore:
         pose_guess = _vector(pose_guess, 6, "pose_guess")
         pose = np.empty(6)
         self._call("rss6_forward_kinematics", crank_angles, pose_guess, pose,
-                   context=self._describe("crank angles", crank_angles) + " from "
-                   + self._describe("pose guess", pose_guess))
+                   context=(("crank angles", crank_angles), ("pose guess", pose_guess)))
         return pose
 
     def rnea(self, q, qd, qdd) -> np.ndarray:
         """Inverse dynamics on the spanning tree: τ_ID (24) for q, q̇, q̈ (24 each)."""
         q, qd, qdd = (_vector(v, 24, n) for v, n in ((q, "q"), (qd, "qd"), (qdd, "qdd")))
         tau = np.empty(24)
-        self._call("rss6_rnea", q, qd, qdd, tau, context=self._describe("q", q))
+        self._call("rss6_rnea", q, qd, qdd, tau, context=(("q", q),))
         return tau
 
     def expected_torques(self, pose, pose_rate, pose_acc) -> tuple[np.ndarray, float]:
@@ -332,7 +330,7 @@ class ControllerCore:
         u = np.empty(6)
         cond = ctypes.c_double(math.inf)
         self._call("rss6_expected_torques", pose, pose_rate, pose_acc, u, ctypes.byref(cond),
-                   context=self._describe("pose", pose), cond=cond)
+                   context=(("pose", pose),), cond=cond)
         return u, cond.value
 
     def estimate_wrench(self, tau_actual, u, pose=None) -> np.ndarray:
@@ -347,13 +345,14 @@ class ControllerCore:
         if pose is not None:
             self._evaluate_jacobian(_vector(pose, 6, "pose"))
         w = np.empty(6)
-        self._call("rss6_estimate_wrench", tau_actual, u, w, context="the last evaluated pose")
+        self._call("rss6_estimate_wrench", tau_actual, u, w,
+                   context=(("tau_actual", tau_actual), ("u", u)))
         return w
 
     def _evaluate_jacobian(self, pose: np.ndarray) -> None:
         """Evaluate G (and G_u) at a reachable pose, joint limits not checked."""
         self._call("rss6_loop_jacobian", pose, np.zeros(6), np.empty((24, 6)), np.empty(24),
-                   context=self._describe("pose", pose))
+                   context=(("pose", pose),))
 
     def force_monitor(self, crank_angles, crank_rates, pose_acc, tau_actual,
                       pose_guess) -> dict:
@@ -370,7 +369,7 @@ class ControllerCore:
             (pose_acc, "pose_acc"), (tau_actual, "tau_actual"), (pose_guess, "pose_guess"))]
         result = _ForceMonitorResult()
         self._call("rss6_force_monitor", *arrays, ctypes.byref(result),
-                   context=self._describe("crank angles", arrays[0]))
+                   context=(("crank angles", arrays[0]),))
         figures = {name: np.array(getattr(result, name))
                    for name in ("pose", "pose_rate", "u", "tau_diff", "wrench")}
         figures["cond"] = result.cond

@@ -106,7 +106,7 @@ def test_condition_threshold_is_the_model_s(robot):
 
 def test_forward_kinematics_from_an_unreachable_guess(robot, core):
     crank_angles = core.ik(robot.home_pose)[6::3]
-    with pytest.raises(UnreachablePose, match=r"from pose guess \[.*0\.6.*\], leg \d"):
+    with pytest.raises(UnreachablePose, match=r"pose guess \[.*0\.6.*\], leg \d"):
         core.forward_kinematics(crank_angles, [0.0, 0.0, 0.6, 0.0, 0.0, 0.0])
 
 
