@@ -13,6 +13,8 @@ from pathlib import Path
 # target -> (module, what it measures)
 BENCHES: dict[str, tuple[str, str]] = {
     "core": ("controller.bench", "controller core force monitor: native C loop and Python binding rates"),
+    "bus": ("cosim.bench_bus", "Dynamixel codec encode+decode rate (native loop) and DynamixelBus.fmu doStep time"),
+    "controller": ("cosim.bench_controller", "CascadeController.fmu doStep through fmpy vs Trivial.fmu (ratio, target <= 2)"),
     "sweep": ("cosim.bench_sweep", "sweep engine: 16-run study on 1 and 2 local Dask workers (speed-up, overhead)"),
 }
 
