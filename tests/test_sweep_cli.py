@@ -68,3 +68,12 @@ def test_malformed_study_exits_2_naming_the_entry(tmp_path):
     assert done.returncode == 2
     assert "inertia.rod.weight" in done.stderr and str(study) in done.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_missing_scenario_of_a_master_study_exits_2_naming_it(tmp_path):
+    study = tmp_path / "no_scenario.toml"
+    study.write_text(STUDY.replace('runner = "cosim.sweep.probe:impedance_step"\n', "")
+                     .replace('scenario = "wrench_static"', 'scenario = "no_such_scenario"'))
+    done = sweep(study, "--workers", 1, "--out", tmp_path / "out")
+    assert done.returncode == 2
+    assert "no scenario file" in done.stderr and "no_such_scenario.toml" in done.stderr

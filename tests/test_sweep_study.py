@@ -33,6 +33,10 @@ normal = [1.0, 0.05]
 set = "bus.current_noise"
 choice = [0, 1]
 
+[parameters.fault_seed]
+set = "bus.fault_seed"
+integers = [1, 3]
+
 [parameters.friction]
 set = ["robot.motor.coulomb_friction", "robot.motor.viscous_friction"]
 scale = true
@@ -64,6 +68,7 @@ def test_grid_times_samples_with_draws_in_bounds(tmp_path):
     masses = np.array([r.values["platform_mass"] for r in runs])
     assert np.all((masses >= 0.9) & (masses < 1.1)) and len(set(masses)) == 24
     assert {r.values["noise"] for r in runs} <= {0, 1}
+    assert {r.values["fault_seed"] for r in runs} == {1, 2, 3}   # both bounds drawn
 
 
 def test_seeded_draws_repeat_and_a_new_seed_changes_them(tmp_path):
@@ -105,6 +110,7 @@ def test_robot_targets_become_scaled_plant_overrides(tmp_path):
     (('x = "stiffness"', 'x = "damping"'), "plots[0].x"),
     (('figure = "overshoot_pct"\nx', 'figure = "peak"\nx'), "plots[0].figure"),
     (("samples = 4", "samples = 0"), "study.samples"),
+    (("integers = [1, 3]", "integers = [1.5, 3]"), "fault_seed.integers"),
     (("seed = 11", 'seed = 11\nrunner = "cosim.sweep.probe:no_such_function"'), "study.runner"),
     (("overshoot_pct = \"overshoot_pct\"", "stiffness = \"overshoot_pct\""), "stiffness"),
 ])

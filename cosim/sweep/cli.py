@@ -47,9 +47,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"dask dashboard: {client.dashboard_link}", flush=True)
         try:
             result = run_study(study, out_dir, client, progress=sys.stderr)
-        except CosimError as error:   # the scenario itself is unusable: no run can start
-            print(f"rss6 sweep: {study.source}: scenario {study.scenario}: {error}",
-                  file=sys.stderr)
+        except (StudyError, CosimError) as error:   # the scenario is unusable: nothing ran
+            print(f"rss6 sweep: {error}", file=sys.stderr)
             return 2
     report = study_report(study, result.records)
     (out_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
@@ -57,8 +56,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"{study.name}: {result.executed} runs executed in {result.wall_s:.1f} s, "
           f"{len(result.records) - result.executed} resumed from {out_dir}")
     for column, stats in report["figures"].items():
-        shown = ", ".join(f"{k} {v:.4g}" for k, v in stats.items() if k != "count")
-        print(f"  {column} ({stats['count']} runs): {shown}")
+        shown = ", ".join(f"{k} {v:.4g}" for k, v in stats.items()
+                          if k not in ("count", "non_finite"))
+        print(f"  {column} ({stats['count']} finite, {stats['non_finite']} not): {shown}")
     for outcome, agreement in report.get("agreement", {}).items():
         print(f"  {outcome}: agrees with the prediction at {100 * agreement['share']:.1f} % "
               f"of {agreement['count']} points")

@@ -56,6 +56,9 @@ def draw(parameter: Parameter, rng: np.random.Generator, count: int) -> list[Any
         return rng.uniform(*parameter.spec, size=count).tolist()
     if parameter.kind == "normal":
         return rng.normal(*parameter.spec, size=count).tolist()
+    if parameter.kind == "integers":
+        low, high = parameter.spec
+        return rng.integers(low, high, size=count, endpoint=True).tolist()
     picks = rng.integers(0, len(parameter.spec), size=count)
     return [parameter.spec[int(index)] for index in picks]
 

@@ -20,11 +20,15 @@ def numeric(values: Iterable[Any]) -> np.ndarray:
 
 
 def figure_statistics(values: Iterable[Any]) -> dict[str, float | int]:
-    """Count, mean, std, min, 5/50/95th percentiles and max of a figure's numeric values."""
+    """Count, mean, std, min, 5/50/95th percentiles and max of a figure's finite values, and
+    how many were not finite (``inf`` detect times: never detected)."""
+    values = list(values)
     array = numeric(values)
+    non_finite = sum(isinstance(v, float) and not np.isfinite(v) for v in values)
     if array.size == 0:
-        return {"count": 0}
-    stats: dict[str, float | int] = {"count": int(array.size), "mean": float(array.mean()),
+        return {"count": 0, "non_finite": non_finite}
+    stats: dict[str, float | int] = {"count": int(array.size), "non_finite": non_finite,
+                                     "mean": float(array.mean()),
                                      "std": float(array.std()), "min": float(array.min())}
     for percentile in PERCENTILES:
         stats[f"p{percentile}"] = float(np.percentile(array, percentile))

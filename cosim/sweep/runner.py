@@ -13,7 +13,7 @@ from .design import design_runs, run_sets
 from .engine import (JOURNAL_NAME, STATUS_OK, Execution, FmuShipment, Progress,
                      RunFunction, drop_partial_record, execute_in_process, execute_on_client, pending_runs,
                      read_journal, run_scenario, scenario_fmus)
-from .study import Study, resolve_runner
+from .study import Study, StudyError, resolve_runner
 from .table import TABLE_NAME, write_table
 
 
@@ -68,6 +68,13 @@ def run_study(study: Study, out_dir: Path, client: Any = None,
     Returns
     -------
     StudyResult
+
+    Raises
+    ------
+    StudyError
+        If the master is the run function and the scenario file does not exist.
+    cosim.ScenarioError
+        If the scenario's FMUs cannot be found for shipping.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     journal_path = out_dir / JOURNAL_NAME
@@ -80,6 +87,9 @@ def run_study(study: Study, out_dir: Path, client: Any = None,
     if run_one is None:
         run_one = resolve_runner(study.runner, f"{study.name}: study.runner")
     execution = Execution(scenario=study.scenario, figures=study.figures, run_one=run_one)
+    if run_one is run_scenario and not study.scenario.is_file():
+        raise StudyError(f"{study.source or study.name}: study.scenario: no scenario file "
+                         f"{study.scenario}")
     if fmus is None and client is not None and run_one is run_scenario:
         fmus = scenario_fmus(study.scenario)
     if client is not None and fmus:

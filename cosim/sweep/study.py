@@ -14,7 +14,8 @@ summary and the plots to draw. The format is documented in ``docs/sweeps.md``; i
     set = "robot.inertia.crank.mass"  # robot.<key>: the plant's true robot; else component.param
                                       # (or a list of such targets, all set to the value)
     scale = true                      # the value multiplies the nominal robot value
-    uniform = [0.9, 1.1]              # or normal = [mean, std], choice = [...] (drawn),
+    uniform = [0.9, 1.1]              # or normal = [mean, std], integers = [low, high],
+                                      # choice = [...] (drawn),
                                       # values = [...], linspace = [start, stop, count] (grid)
     [figures]
     error_pct = "max_error_pct"       # column = key of the run's summary
@@ -40,7 +41,7 @@ from rss6.paths import REPO_ROOT
 SCENARIO_DIR = REPO_ROOT / "scenarios"
 ROBOT_PREFIX = "robot."
 GRID_KINDS = ("values", "linspace")
-DRAW_KINDS = ("uniform", "normal", "choice")
+DRAW_KINDS = ("uniform", "normal", "integers", "choice")
 PLOT_KINDS = ("histogram", "scatter", "stability")
 RESERVED_COLUMNS = ("run_id", "status", "error")
 DEFAULT_RUNNER = "cosim.sweep.engine:run_scenario"
@@ -62,7 +63,8 @@ class Parameter:
         What it sets, each ``robot.<dotted key>`` (the plant's true robot) or
         ``<component>.<parameter>`` (passed to the master's ``sets``); all get the same value.
     kind : str
-        ``values`` or ``linspace`` (a grid axis), ``uniform``, ``normal`` or ``choice`` (drawn).
+        ``values`` or ``linspace`` (a grid axis), ``uniform``, ``normal``, ``integers``
+        (both bounds included) or ``choice`` (drawn).
     spec : tuple
         The kind's arguments as written in the file.
     scale : bool
@@ -233,8 +235,13 @@ def _parse_distribution(kind: str, spec: Any, where: str) -> tuple:
             raise StudyError(f"{where}.linspace: count must be a whole number >= 1, got {count!r}")
         return (start, stop, count)
     if len(spec) != 2:
-        names = "[low, high]" if kind == "uniform" else "[mean, std]"
+        names = "[mean, std]" if kind == "normal" else "[low, high]"
         raise StudyError(f"{where}.{kind}: must be {names}, got {spec!r}")
+    if kind == "integers":
+        if any(isinstance(v, bool) or not isinstance(v, int) for v in spec) or spec[0] > spec[1]:
+            raise StudyError(f"{where}.integers: must be whole numbers [low, high] with "
+                             f"low <= high, got {spec!r}")
+        return tuple(spec)
     first, second = (_number(v, f"{where}.{kind}") for v in spec)
     if kind == "uniform" and not first < second:
         raise StudyError(f"{where}.uniform: low {first} must be below high {second}")
