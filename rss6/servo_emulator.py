@@ -289,6 +289,10 @@ class EmulatorPort:
             if reply:
                 os.write(self.fd, reply)
 
+    def request_stop(self) -> None:
+        """Make serve_forever return (safe from signal handlers and other threads)."""
+        self._stop.set()
+
     def start(self) -> "EmulatorPort":
         self._thread = threading.Thread(target=self.serve_forever, name="servo-emulator",
                                         daemon=True)
@@ -334,14 +338,17 @@ def run(args: argparse.Namespace) -> int:
             os.unlink(args.link)
         os.symlink(port.path, args.link)
     print(port.path, flush=True)
-    signal.signal(signal.SIGTERM, lambda *_: port._stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: port.request_stop())
     if args.duration is not None:
-        threading.Timer(args.duration, port._stop.set).start()
+        timer = threading.Timer(args.duration, port.request_stop)
+        timer.daemon = True
+        timer.start()
     try:
         port.serve_forever()
     except KeyboardInterrupt:
         pass
     finally:
+        port.stop()
         if args.link and os.path.islink(args.link):
             os.unlink(args.link)
     return 0

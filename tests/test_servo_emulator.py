@@ -1,0 +1,126 @@
+"""`rss6 servo-emulator` answers the official dynamixel-sdk client byte for byte:
+ping, read, write, sync write and bulk read over a pseudo-terminal."""
+import math
+import subprocess
+import sys
+import time
+
+import pytest
+from dynamixel_sdk import (COMM_NOT_AVAILABLE, COMM_RX_TIMEOUT, COMM_SUCCESS, GroupBulkRead,
+                           GroupSyncRead, GroupSyncWrite, PacketHandler, PortHandler)
+
+from rss6.servo_emulator import EmulatorError, EmulatorPort, ServoEmulator, status_packet
+
+IDS = [1, 2, 3, 4, 5, 6]
+
+
+@pytest.fixture
+def sdk():
+    """(port handler, packet handler, emulator) with the emulator serving a fresh pty."""
+    emulator = ServoEmulator(IDS, time_constant_s=0.02)
+    with EmulatorPort(emulator) as served:
+        port = PortHandler(served.path)
+        assert port.openPort()
+        assert port.setBaudRate(1000000)
+        yield port, PacketHandler(1.0), emulator
+        port.closePort()
+
+
+def test_ping_every_servo_and_a_missing_one(sdk):
+    port, packets, _ = sdk
+    for servo_id in IDS:
+        model, result, error = packets.ping(port, servo_id)
+        assert (model, result, error) == (310, COMM_SUCCESS, 0)
+    _, result, _ = packets.ping(port, 42)
+    assert result == COMM_RX_TIMEOUT
+
+
+def test_read_and_write(sdk):
+    port, packets, emulator = sdk
+    position, result, error = packets.read2ByteTxRx(port, 3, 36)
+    assert (position, result, error) == (2048, COMM_SUCCESS, 0)
+    assert packets.write2ByteTxRx(port, 3, 30, 3000) == (COMM_SUCCESS, 0)
+    assert packets.read2ByteTxRx(port, 3, 30)[0] == 3000
+    assert emulator.servo(3).table[30] | emulator.servo(3).table[31] << 8 == 3000
+    # A read past the control table is answered with the range error bit.
+    _, result, error = packets.read1ByteTxRx(port, 3, 80)
+    assert result == COMM_SUCCESS and error & (1 << 3)
+
+
+def test_sync_write_moves_servos_with_first_order_response(sdk):
+    port, packets, emulator = sdk
+    group = GroupSyncWrite(port, packets, 30, 2)
+    goals = {servo_id: 2048 + 200 * servo_id for servo_id in IDS}
+    for servo_id, goal in goals.items():
+        assert group.addParam(servo_id, [goal & 0xFF, goal >> 8])
+    start = time.monotonic()
+    assert group.txPacket() == COMM_SUCCESS
+    time.sleep(0.05)
+    for servo_id, goal in goals.items():
+        position, result, _ = packets.read2ByteTxRx(port, servo_id, 36)
+        elapsed = time.monotonic() - start
+        assert result == COMM_SUCCESS
+        # Between the first-order response at the time of the write and now.
+        low = 2048 + (goal - 2048) * (1 - math.exp(-0.04 / 0.02)) - 1
+        high = 2048 + (goal - 2048) * (1 - math.exp(-elapsed / 0.02)) + 1
+        assert low <= position <= high
+
+
+def test_bulk_read_of_position_speed_load_and_current(sdk):
+    port, packets, emulator = sdk
+    for servo in emulator.servos:
+        servo.position_ticks = 1000.0 + servo.id
+        servo.write(30, bytes([(1000 + servo.id) & 0xFF, (1000 + servo.id) >> 8]))
+    group = GroupBulkRead(port, packets)
+    for servo_id in IDS:
+        assert group.addParam(servo_id, 36, 6)
+    group.makeParam()
+    # dynamixel-sdk 4.1.0: GroupBulkRead.txRxPacket() raises TypeError with Protocol 1.0,
+    # so send with the packet handler and receive with the group.
+    assert packets.bulkReadTx(port, group.param, 3 * len(IDS)) == COMM_SUCCESS
+    assert group.rxPacket() == COMM_SUCCESS
+    for servo_id in IDS:
+        assert group.isAvailable(servo_id, 36, 6)
+        assert group.getData(servo_id, 36, 2) == 1000 + servo_id
+        assert group.getData(servo_id, 38, 2) == 0        # at rest
+        assert group.getData(servo_id, 40, 2) == 0
+    current, result, _ = packets.read2ByteTxRx(port, 1, 68)
+    assert (current, result) == (2048, COMM_SUCCESS)
+
+
+def test_sync_read_is_not_part_of_protocol_1(sdk):
+    port, packets, _ = sdk
+    group = GroupSyncRead(port, packets, 36, 2)
+    group.addParam(1)
+    assert group.txRxPacket() == COMM_NOT_AVAILABLE
+
+
+def test_garbage_and_bad_checksums_are_skipped():
+    emulator = ServoEmulator(IDS)
+    ping = bytes([0xFF, 0xFF, 2, 2, 1, (~(2 + 2 + 1)) & 0xFF])
+    bad = bytearray(ping)
+    bad[-1] ^= 1
+    reply = emulator.receive(b"\x00\xff\x17" + bytes(bad) + ping)
+    assert reply == status_packet(2, 0)
+    assert emulator.bad_checksums == 1
+
+
+def test_command_prints_its_pty_and_serves_the_sdk():
+    process = subprocess.Popen([sys.executable, "-m", "rss6.cli", "servo-emulator",
+                                "--duration", "20"], stdout=subprocess.PIPE, text=True)
+    try:
+        path = process.stdout.readline().strip()
+        assert path.startswith("/dev/pts/")
+        port = PortHandler(path)
+        assert port.openPort()
+        model, result, _ = PacketHandler(1.0).ping(port, 6)
+        port.closePort()
+        assert (model, result) == (310, COMM_SUCCESS)
+    finally:
+        process.terminate()
+        assert process.wait(timeout=10) == 0
+
+
+def test_bad_ids_are_refused():
+    with pytest.raises(EmulatorError, match="distinct"):
+        ServoEmulator([1, 1, 2])
