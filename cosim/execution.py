@@ -51,6 +51,9 @@ class RunReport:
         Wall-clock duration of the stepping loop.
     step_wall_time_s : dict of str -> float
         Wall time spent inside each slave's `do_step`.
+    exchange_wall_time_s : dict of str -> float
+        Wall time spent in each slave's `get` and `set` during the loop (the FMU's own cost
+        of reading and writing variables).
     overruns : int
         Real-time mode: base steps that finished later than the wall clock allowed.
     max_lateness_s : float
@@ -61,6 +64,7 @@ class RunReport:
     ticks: int
     wall_time_s: float
     step_wall_time_s: dict[str, float] = field(default_factory=dict)
+    exchange_wall_time_s: dict[str, float] = field(default_factory=dict)
     overruns: int = 0
     max_lateness_s: float = 0.0
 
@@ -88,6 +92,7 @@ class _Binding:
         self.input_values: list = []
         self.output_values: list = []
         self.step_wall_time_s = 0.0
+        self.exchange_wall_time_s = 0.0
 
     def output_index(self, variable: str) -> int:
         if variable not in self.output_names:
@@ -160,11 +165,17 @@ def _input_values(binding: _Binding, t_s: float) -> list:
 
 
 def _apply_inputs(binding: _Binding, t_s: float) -> None:
+    """Set the binding's inputs for the step from `t_s`; unchanged values are not re-sent
+    (an FMU input keeps its value), which spares slow slaves half their set calls when a
+    faster slave is fed by a slower one."""
     if binding.input_group is None:
         return
     values = _input_values(binding, t_s)
-    binding.slave.set(binding.input_group, values)
-    binding.input_values = values
+    if values != binding.input_values:
+        started = wallclock.perf_counter()
+        binding.slave.set(binding.input_group, values)
+        binding.exchange_wall_time_s += wallclock.perf_counter() - started
+        binding.input_values = values
 
 
 class Execution:
@@ -289,9 +300,11 @@ class Execution:
             current = binding
             started = wallclock.perf_counter()
             binding.slave.do_step(start_time_s + t_s, dt_s)
-            binding.step_wall_time_s += wallclock.perf_counter() - started
+            stepped = wallclock.perf_counter()
+            binding.step_wall_time_s += stepped - started
             if binding.output_group is not None:
                 binding.output_values = binding.slave.get(binding.output_group)
+                binding.exchange_wall_time_s += wallclock.perf_counter() - stepped
 
         try:
             for binding in ordered:
@@ -346,6 +359,7 @@ class Execution:
         report.results = self._to_array(columns, rows)
         report.ticks = tick
         report.step_wall_time_s = {b.name: b.step_wall_time_s for b in ordered}
+        report.exchange_wall_time_s = {b.name: b.exchange_wall_time_s for b in ordered}
         return report
 
     def _resolve(self, binding: _Binding) -> None:

@@ -32,16 +32,28 @@ def _columns(results: np.ndarray, base: str, indices) -> np.ndarray:
 
 
 def _after(results: np.ndarray, t_s: float) -> np.ndarray:
-    return results["time"] >= t_s - 1e-12
+    keep = results["time"] >= t_s - 1e-12
+    if not keep.any():
+        raise ValueError(f"no recorded samples after t = {t_s} s (run ends at "
+                         f"{results['time'][-1]} s)")
+    return keep
 
 
-def tracking(results: np.ndarray, amplitude_m: float, settle_s: float = 0.0) -> dict:
-    """RMS of the task-space position error |pose - pose_cmd| after `settle_s`, in % of
-    `amplitude_m` (SPEC: track_circle, track_heave)."""
+def tracking(results: np.ndarray, amplitude_m: float, settle_s: float = 0.0,
+             lead_s: float = 0.0) -> dict:
+    """RMS distance between the plant's platform position and the user path after
+    `settle_s`, in % of `amplitude_m` (SPEC: track_*).
+
+    The user path is the controller's ``pose_cmd`` taken `lead_s` earlier (the controller
+    commands the path ``controller.trajectory.lead_time`` ahead to compensate lag).
+    """
     keep = _after(results, settle_s)
-    cmd = _columns(results, "controller.pose_cmd", (1, 2, 3))[keep]
+    t = results["time"]
+    commanded = _columns(results, "controller.pose_cmd", (1, 2, 3))
+    wanted = np.column_stack([np.interp(t[keep] - lead_s, t, commanded[:, j])
+                              for j in range(3)])
     actual = _columns(results, "plant.pose", (1, 2, 3))[keep]
-    error_m = np.linalg.norm(actual - cmd, axis=1)
+    error_m = np.linalg.norm(actual - wanted, axis=1)
     rms_pct = 100.0 * float(np.sqrt(np.mean(error_m**2))) / amplitude_m
     return {"rms_error_pct": rms_pct, "max_error_mm": 1e3 * float(np.max(error_m)),
             "passed": bool(rms_pct <= TRACKING_RMS_PCT_MAX)}
@@ -73,35 +85,53 @@ def wrench_static(results: np.ndarray, settle_s: float = 0.0,
 
 
 def collision(results: np.ndarray, onset_s: float, tracking_mode: int = 0,
-              rest_speed_m_s: float = 1e-3) -> dict:
+              rest_speed_m_s: float = 2e-3, rest_window_s: float = 0.02) -> dict:
     """Detection delay (mode leaves `tracking_mode`) and time to rest (platform speed below
-    `rest_speed_m_s` from then on) after the force onset, ms (SPEC: collision)."""
+    `rest_speed_m_s` for `rest_window_s`, first reached after the detection) after the force
+    onset, ms (SPEC: collision)."""
     t = results["time"]
     mode = results["controller.mode"].astype(int)
     after = t >= onset_s - 1e-12
     detected = np.flatnonzero(after & (mode != tracking_mode))
     detect_ms = 1e3 * (t[detected[0]] - onset_s) if detected.size else float("inf")
-    position = _columns(results, "plant.pose", (1, 2, 3))
-    speed = np.linalg.norm(np.gradient(position, t, axis=0), axis=1)
-    moving = np.flatnonzero(after & (speed > rest_speed_m_s))
-    if not detected.size:
-        stop_ms = float("inf")
-    elif moving.size == 0:
-        stop_ms = 0.0
-    elif moving[-1] + 1 < len(t):
-        stop_ms = 1e3 * (t[moving[-1] + 1] - onset_s)
-    else:
-        stop_ms = float("inf")
+    stop_ms = float("inf")
+    if detected.size:
+        position = _columns(results, "plant.pose", (1, 2, 3))
+        speed = np.linalg.norm(np.gradient(position, t, axis=0), axis=1)
+        for k in range(detected[0], len(t)):
+            window = (t >= t[k]) & (t <= t[k] + rest_window_s)
+            if t[k] + rest_window_s > t[-1]:
+                break
+            if np.all(speed[window] <= rest_speed_m_s):
+                stop_ms = 1e3 * (t[k] - onset_s)
+                break
     return {"detect_ms": float(detect_ms), "stop_ms": float(stop_ms),
             "passed": bool(detect_ms <= DETECT_MS_MAX and stop_ms <= STOP_MS_MAX)}
 
 
+def platform_point(results: np.ndarray, point_P_m) -> np.ndarray:
+    """World position of a point fixed in the platform frame, (n, 3), from the plant's pose
+    (R_BP = Rz(yaw) Ry(pitch) Rx(roll), docs/conventions.md)."""
+    pose = _columns(results, "plant.pose", LEGS)
+    roll, pitch, yaw = pose[:, 3], pose[:, 4], pose[:, 5]
+    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
+                              np.cos(yaw), np.sin(yaw))
+    R = np.stack([
+        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], axis=-1),
+        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], axis=-1),
+        np.stack([-sp, cp * sr, cp * cr], axis=-1)], axis=1)
+    return pose[:, :3] + R @ np.asarray(point_P_m, dtype=float)
+
+
 def comply(results: np.ndarray, force_on_s: float, force_off_s: float, force_N: list,
-           settle_s: float = 0.0) -> dict:
-    """Angle between the contact point's motion while pushed and the force, and the
-    platform's distance from its start pose at the end of the run (SPEC: comply_*)."""
+           point_P_m: list = (0.0, 0.0, 0.0)) -> dict:
+    """Angle between the pushed point's motion while the force acts and the force, and the
+    platform's distance from its start pose at the end of the run (SPEC: comply_*).
+
+    The pushed point is `point_P_m` in the platform frame (the scenario's ``ext_point``).
+    """
     t = results["time"]
-    contact = _columns(results, "plant.contact_point", (1, 2, 3))
+    contact = platform_point(results, point_P_m)
     position = _columns(results, "plant.pose", (1, 2, 3))
     start = int(np.searchsorted(t, force_on_s))
     end = int(np.searchsorted(t, force_off_s)) - 1

@@ -132,6 +132,6 @@ def compare(result: np.ndarray, reference: np.ndarray,
 def decimate(results: np.ndarray, interval_s: float) -> np.ndarray:
     """Rows of `results` on a grid of `interval_s` (for small committed references)."""
     ticks = np.round(results["time"] / interval_s)
-    keep = np.concatenate([[True], np.diff(ticks) > 0])
-    on_grid = np.abs(results["time"] - ticks * interval_s) < 1e-9
-    return results[keep & on_grid]
+    on_grid = np.flatnonzero(np.abs(results["time"] - ticks * interval_s) < 1e-9)
+    _, first = np.unique(ticks[on_grid], return_index=True)
+    return results[on_grid[first]]

@@ -161,6 +161,7 @@ def summarize(scenario: Scenario, report: RunReport, steps_s: Mapping[str, float
     from cosim.figures import compute_figures
 
     in_steps = sum(report.step_wall_time_s.values())
+    in_exchange = sum(report.exchange_wall_time_s.values())
     summary = {
         "scenario": scenario.name,
         "description": scenario.description,
@@ -172,7 +173,10 @@ def summarize(scenario: Scenario, report: RunReport, steps_s: Mapping[str, float
         "realtime_factor": scenario.stop_time_s / report.wall_time_s if report.wall_time_s else None,
         "master_overhead_fraction": (1.0 - in_steps / report.wall_time_s
                                      if report.wall_time_s else None),
+        "fmu_exchange_fraction": (in_exchange / report.wall_time_s
+                                  if report.wall_time_s else None),
         "step_wall_time_s": report.step_wall_time_s,
+        "exchange_wall_time_s": report.exchange_wall_time_s,
     }
     if scenario.realtime:
         summary["overruns"] = report.overruns

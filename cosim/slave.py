@@ -222,7 +222,8 @@ class FmuSlave(Slave):
         self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
         self._fmu.setupExperiment(startTime=start_time_s, stopTime=stop_time_s)
         if parameters:
-            self.set(self.group(list(parameters)), list(parameters.values()))
+            group = self.group(list(parameters))
+            self.set(group, [parameters[name] for name in group.names])
         self._fmu.enterInitializationMode()
 
     def start(self):
