@@ -3,8 +3,9 @@
  * usage: rss6_bench_core STATE_FILE ITERATIONS
  * STATE_FILE holds a raw rss6_model followed by 30 doubles: crank angles q_a, crank rates
  * qd_a, pose acceleration, measured drive torques, pose guess (written by controller/bench.py).
- * The loop moves the crank angles along a slow sinusoid (as successive samples would) and
- * warm-starts each forward kinematics from the previous pose. Prints one line:
+ * The loop moves the crank angles along sinusoids of 0.02 rad amplitude, up to 1e-3 rad per
+ * sample (a 500 Hz controller on a robot moving at 0.5 rad/s at the cranks), and warm-starts
+ * each forward kinematics from the previous pose. Prints one line:
  * "iterations <n> seconds <wall s> cpu_seconds <cpu s> fk_iterations_mean <m> checksum <c>".
  */
 #define _POSIX_C_SOURCE 199309L
@@ -58,7 +59,7 @@ int main(int argc, char **argv)
     double wall_start = seconds(CLOCK_MONOTONIC), cpu_start = seconds(CLOCK_PROCESS_CPUTIME_ID);
     for (long k = 0; k < iterations; ++k) {
         for (int i = 0; i < 6; ++i) {
-            q_a[i] = q_a0[i] + 1e-3 * sin(1e-3 * (double)k + i);
+            q_a[i] = q_a0[i] + 0.02 * sin(0.05 * (double)k + i);
         }
         rss6_status status = rss6_force_monitor(&model, &data, q_a, qd_a, ydd, tau_actual, guess,
                                                 &result);
