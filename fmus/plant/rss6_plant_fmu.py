@@ -129,7 +129,7 @@ class Rss6Plant(Fmi2Slave):
         self.strings = {"robot_file": "", "robot_overrides": ""}
         self.units: dict[str, str] = {}
         self.plant = None
-        self.failed = False
+        self.failure = ""          # the first error's message; non-empty: do_step refuses
         for table, causality in ((_PARAMETERS, Fmi2Causality.parameter),
                                  (_INPUTS, Fmi2Causality.input),
                                  (_OUTPUTS, Fmi2Causality.output)):
@@ -183,7 +183,7 @@ class Rss6Plant(Fmi2Slave):
 
     def _fail(self, message: str) -> None:
         self.log(message, status=Fmi2Status.error, category="logStatusError")
-        self.failed = True
+        self.failure = self.failure or message
 
     def _output(self, base: str, index: int):
         if self.plant is None:
@@ -194,7 +194,9 @@ class Rss6Plant(Fmi2Slave):
         if self.plant is not None and base in self.plant.inputs:
             try:
                 self.plant.set(name, value)
-            except Exception as error:   # a bad input must never reach the host as a crash
+            except Exception as error:
+                # pythonfmu turns any raise into fmi2Fatal: log, reject the value, and let
+                # the next fmi2DoStep return fmi2Discard.
                 self._fail(str(error))
                 return
         self.values[base][index] = value
@@ -220,13 +222,12 @@ class Rss6Plant(Fmi2Slave):
             for base in ("ext_force", "ext_torque", "ext_body", "ext_point"):
                 plant.set(base, self.values[base])
             self.plant = plant
-        except Exception as error:
-            self._fail(f"initialisation failed: {error}")
-            raise
+        except Exception as error:   # reported by the next fmi2DoStep (see _set)
+            self._fail(f"initialisation failed: {type(error).__name__}: {error}")
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.failed or self.plant is None:
-            self._fail("do_step: the plant is not initialised or an earlier call failed")
+        if self.failure or self.plant is None:
+            self._fail(f"do_step refused: {self.failure or 'the plant is not initialised'}")
             return False
         try:
             self.plant.do_step(current_time, step_size)
