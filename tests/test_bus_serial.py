@@ -1,0 +1,103 @@
+"""DynamixelBus.fmu in serial mode, end to end over a pseudo-terminal to `rss6 servo-emulator`."""
+import math
+import time
+
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from cosim.bus_fmu import BusDriver
+from models.params import load_robot
+from rss6.servo_emulator import EmulatorPort, ServoEmulator
+
+ROBOT = load_robot()
+DIRECTION = ROBOT["servo.direction"]
+ZERO = ROBOT["servo.zero_offset_ticks"]
+PERIOD_S = ROBOT["bus.control_period_s"]
+
+
+def _serial(port, **extra):
+    return {"serial_mode": True, "serial_device": port.path, "baud_rate": 1_000_000,
+            "serial_timeout": 0.02, **extra}
+
+
+def _goal_register(servo):
+    return servo.table[30] | servo.table[31] << 8
+
+
+@pytest.mark.parametrize("read_mode", ["bulk", "read"])
+def test_end_to_end_over_a_pty(read_mode):
+    emulator = ServoEmulator(time_constant_s=0.01)
+    for k, servo in enumerate(emulator.servos):
+        servo.position_ticks = 1500.0 + 100 * k
+        servo.write(30, bytes([(1500 + 100 * k) & 0xFF, (1500 + 100 * k) >> 8]))
+        servo.advance(0.0)
+    with EmulatorPort(emulator) as port, BusDriver(_serial(port, read_mode=read_mode)) as bus:
+        # Start-up read: the emulator's positions, and the goals hold them.
+        for k in range(6):
+            expected = DIRECTION[k] * (1500 + 100 * k - ZERO[k]) * 2 * math.pi / 4096
+            assert bus.get(f"position[{k + 1}]") == pytest.approx(expected, abs=1e-12)
+        assert bus.get_array("dxl_goal_position") == [1500 + 100 * k for k in range(6)]
+        goals = [0.2 * (k - 2.5) for k in range(6)]
+        bus.set_array("goal_position", goals)
+        for _ in range(5):
+            bus.step(PERIOD_S)
+        # The SYNC_WRITE went over the wire into the emulated control tables.
+        for k, servo in enumerate(emulator.servos):
+            ticks = round(ZERO[k] + DIRECTION[k] * goals[k] * 4096 / (2 * math.pi))
+            assert _goal_register(servo) == ticks == bus.get(f"dxl_goal_position[{k + 1}]")
+        # Let the servos settle (first order, 10 ms: 15 time constants) and read them back.
+        time.sleep(0.15)
+        for _ in range(3):
+            bus.step(PERIOD_S)
+        for k in range(6):
+            assert bus.get(f"position[{k + 1}]") == pytest.approx(goals[k], abs=2 * math.pi / 4096)
+        assert bus.get("bus_ok")
+        assert bus.get("error_count") == 0
+        assert 0.0 < bus.get("cycle_time") < 0.5
+
+
+def test_missing_servo_is_counted_and_drops_bus_ok():
+    emulator = ServoEmulator([1, 2, 3, 4, 5], time_constant_s=0.01)   # servo 6 absent
+    limit = 2
+    with EmulatorPort(emulator) as port, \
+            BusDriver(_serial(port, failure_limit=limit, serial_timeout=0.005)) as bus:
+        assert bus.get("error_count") == 2            # start-up read: both groups of servo 6
+        assert bus.get("bus_ok")                      # one failure < limit
+        bus.set_array("goal_position", [0.1] * 6)
+        # Each cycle now waits serial_timeout twice (once per register group) for servo 6,
+        # so it is longer than the period: delivered late, reported as an overrun.
+        for _ in range(20):
+            bus.step(PERIOD_S)
+        assert not bus.get("bus_ok")
+        assert bus.get("overrun")
+        assert bus.get("cycle_time") >= 2 * 0.005
+        assert bus.get("overrun_count") >= 1
+        assert bus.get("error_count") == 2 + 2 * bus.get("overrun_count")
+        # The other servos still answer and get their goals.
+        assert _goal_register(emulator.servo(1)) == round(ZERO[0] + DIRECTION[0] * 0.1 * 4096 / (2 * math.pi))
+
+
+def test_bad_device_and_baud_rate_are_named():
+    log = []
+    with pytest.raises(FMICallException):
+        BusDriver({"serial_mode": True, "serial_device": "/dev/does-not-exist"}, log=log)
+    assert any("serial_device" in message and "does-not-exist" in message for _, message in log)
+    emulator = ServoEmulator()
+    with EmulatorPort(emulator) as port:
+        log = []
+        with pytest.raises(FMICallException):
+            BusDriver(_serial(port, baud_rate=250_000), log=log)
+        assert any("baud_rate 250000" in message for _, message in log)
+
+
+def test_vanished_device_is_an_error_count_not_a_crash():
+    emulator = ServoEmulator()
+    port = EmulatorPort(emulator).start()
+    with BusDriver(_serial(port, serial_timeout=0.002)) as bus:
+        bus.step(PERIOD_S)
+        assert bus.get("error_count") == 0
+        port.stop()                                  # the other end goes away
+        for _ in range(3):
+            bus.step(PERIOD_S)
+        assert bus.get("error_count") == 3 * 12
+        assert not bus.get("bus_ok")
