@@ -301,13 +301,33 @@ class FmuSlave(Slave):
 
     # -- logging ------------------------------------------------------------------------------
     def _make_callbacks(self):
+        _LOGS[self.name] = self.log
+        return _shared_callbacks()
+
+    def last_log(self) -> str:
+        """The FMU's last log messages, one per line (for error reports)."""
+        return "\n".join(self.log)
+
+
+# fmpy's native logger proxy keeps one Python logger for the whole process, so messages are
+# routed to each slave's log by instance name.
+_LOGS: dict[str, collections.deque] = {}
+_CALLBACKS = []
+
+
+def _shared_callbacks():
+    """The process-wide FMI 2 callbacks (logger, memory), built once."""
+    if not _CALLBACKS:
         from fmpy import calloc, free
         from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                                fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
         def logger(component_environment, instance_name, status, category, message):
+            name = instance_name.decode("utf-8", "replace") if instance_name else ""
             text = message.decode("utf-8", "replace") if message else ""
-            self.log.append(f"[{category.decode('utf-8', 'replace') if category else ''}] {text}")
+            kind = category.decode("utf-8", "replace") if category else ""
+            if name in _LOGS:
+                _LOGS[name].append(f"[{kind}] {text}")
 
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
@@ -318,11 +338,8 @@ class FmuSlave(Slave):
             addLoggerProxy(ctypes.byref(callbacks))
         except Exception:  # noqa: BLE001 - without the proxy, messages arrive unformatted
             pass
-        return callbacks
-
-    def last_log(self) -> str:
-        """The FMU's last log messages, one per line (for error reports)."""
-        return "\n".join(self.log)
+        _CALLBACKS.append(callbacks)
+    return _CALLBACKS[0]
 
 
 def _truthy(value) -> bool:
