@@ -1,0 +1,102 @@
+"""`rss6 bench bus`: Protocol 1.0 codec rate (native loop) and DynamixelBus.fmu doStep time.
+
+Figures
+-------
+codec_packets_per_s
+    SYNC_WRITEs of six goal positions encoded, parsed and interpreted per second by the
+    native loop ``build/bin/dxl_bench_codec`` (one core). Target: >= 1e6.
+dostep_us, dostep_read_mode_us
+    Median wall time of one ``fmi2DoStep`` of DynamixelBus.fmu through fmpy, six servos,
+    sim mode, step = control period (bulk read; per-servo read).
+trivial_dostep_us
+    The same for Trivial.fmu: what fmpy and the shared adaptor cost on their own.
+cycle_time_s, cycle_fits_period
+    Bus time of one default cycle and whether it fits the control period.
+"""
+from __future__ import annotations
+
+import statistics
+import subprocess
+import tempfile
+import time
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from cosim.bus_fmu import BusDriver
+from rss6.paths import BUILD_DIR, FMU_BUILD_DIR
+
+CODEC_BENCH = BUILD_DIR / "bin" / "dxl_bench_codec"
+CODEC_TARGET_PACKETS_PER_S = 1e6
+
+
+class BenchError(RuntimeError):
+    """A benchmark binary is missing or misbehaved."""
+
+
+def codec_rate(n_packets: int) -> float:
+    """Packets per second of the native encode + decode loop."""
+    if not CODEC_BENCH.exists():
+        raise BenchError(f"{CODEC_BENCH}: not built (run `make setup`)")
+    output = subprocess.run([str(CODEC_BENCH), str(n_packets)], capture_output=True, text=True,
+                            check=True).stdout.split()
+    figures = dict(zip(output[::2], output[1::2]))
+    if int(figures["decoded"]) != n_packets:
+        raise BenchError(f"{CODEC_BENCH}: decoded {figures['decoded']} of {n_packets} packets")
+    return float(figures["packets_per_s"])
+
+
+def _median_step_us(do_step, step_s: float, n_steps: int) -> float:
+    durations = []
+    for k in range(n_steps):
+        start = time.perf_counter()
+        do_step(k * step_s, step_s)
+        durations.append(time.perf_counter() - start)
+    return 1e6 * statistics.median(durations)
+
+
+def bus_dostep_us(parameters: dict, n_steps: int) -> tuple[float, float, float]:
+    """(median doStep µs, cycle time s, control period s) of DynamixelBus.fmu."""
+    with BusDriver(parameters) as bus:
+        period_s = bus.get("control_period")
+        bus.set_array("goal_position", [0.1, -0.1, 0.2, -0.2, 0.3, -0.3])
+        step_us = _median_step_us(bus.slave.doStep, period_s, n_steps)
+        return step_us, bus.get("cycle_time"), period_s
+
+
+def trivial_dostep_us(step_s: float, n_steps: int) -> float:
+    """Median doStep µs of Trivial.fmu, the adaptor-overhead baseline."""
+    fmu = FMU_BUILD_DIR / "Trivial.fmu"
+    description = read_model_description(str(fmu))
+    with tempfile.TemporaryDirectory(prefix="rss6-trivial-") as tmp:
+        slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(fmu), tmp),
+                          modelIdentifier=description.coSimulation.modelIdentifier,
+                          instanceName="trivial")
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        try:
+            return _median_step_us(slave.doStep, step_s, n_steps)
+        finally:
+            slave.terminate()
+            slave.freeInstance()
+
+
+def measure(args) -> dict:
+    n_packets = 300_000 if args.quick else 3_000_000
+    n_steps = 500 if args.quick else 5_000
+    rate = codec_rate(n_packets)
+    bulk_us, cycle_s, period_s = bus_dostep_us({}, n_steps)
+    read_us, _, _ = bus_dostep_us({"read_mode": "read"}, n_steps)
+    return {
+        "codec_packets_per_s": rate,
+        "codec_target_met": rate >= CODEC_TARGET_PACKETS_PER_S,
+        "dostep_us": bulk_us,
+        "dostep_read_mode_us": read_us,
+        "trivial_dostep_us": trivial_dostep_us(period_s, n_steps),
+        "cycle_time_s": cycle_s,
+        "cycle_fits_period": cycle_s <= period_s,
+        "codec_packets": n_packets,
+        "dostep_steps": n_steps,
+    }
