@@ -12,7 +12,6 @@ Examples
 """
 from __future__ import annotations
 
-import ctypes
 import tempfile
 from pathlib import Path
 from typing import Any, Mapping
@@ -21,7 +20,6 @@ from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi1 import printLogMessage
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy.logging import addLoggerProxy
 
 from rss6.paths import FMU_BUILD_DIR
 
@@ -75,7 +73,11 @@ class BusDriver:
             raise
 
     def _callbacks(self) -> fmi2CallbackFunctions:
+        # No fmpy logger proxy: it keeps ONE process-wide Python callback, which would
+        # dangle after this driver is gone. The shared adaptor (fmus/common) sends fully
+        # formatted messages with '%' doubled, so undoing that is all the formatting needed.
         def logger(component, instance_name, status, category, message):
+            message = message.replace(b"%%", b"%")
             if self.log is None:
                 printLogMessage(component, instance_name, status, category, message)
             else:
@@ -85,7 +87,6 @@ class BusDriver:
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(ctypes.byref(callbacks))  # formats the FMU's printf-style messages
         self._keep_alive = callbacks
         return callbacks
 

@@ -46,11 +46,16 @@ def test_end_to_end_over_a_pty(read_mode):
             ticks = round(ZERO[k] + DIRECTION[k] * goals[k] * 4096 / (2 * math.pi))
             assert _goal_register(servo) == ticks == bus.get(f"dxl_goal_position[{k + 1}]")
         # Let the servos settle (first order, 10 ms: 15 time constants) and read them back.
+        # A reading is delivered one measured (wall-clock) cycle time after its cycle
+        # starts, so on a loaded machine it may take a few steps to show.
         time.sleep(0.15)
-        for _ in range(3):
+        settled = lambda: all(abs(bus.get(f"position[{k + 1}]") - goals[k]) <= 2 * math.pi / 4096
+                              for k in range(6))
+        for _ in range(50):
             bus.step(PERIOD_S)
-        for k in range(6):
-            assert bus.get(f"position[{k + 1}]") == pytest.approx(goals[k], abs=2 * math.pi / 4096)
+            if settled():
+                break
+        assert settled(), (bus.get_array("position"), bus.get("cycle_time"), bus.get("error_count"))
         assert bus.get("bus_ok")
         assert bus.get("error_count") == 0
         assert 0.0 < bus.get("cycle_time") < 0.5
