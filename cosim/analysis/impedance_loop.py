@@ -1,22 +1,30 @@
 """The impedance loop per task-space axis: M, D, K on the closed servo loop, sampled, delayed.
 
-Position-based impedance (docs/controller.md): each control period h the impedance layer
-advances ``M ë + D ė + K e = w`` exactly (zero-order hold on w), the pose ``y_hold + e`` goes
-through IK to the servos, whose closed loop (``servo_loop``) tracks it after the bus delay.
-The loop closes through the wrench estimate: the controller's expected torques use the
-impedance layer's own acceleration ë, the measured currents carry the real one ÿ, so
+Position-based impedance, as ``controller/src/cascade.c`` runs it each control period h:
 
-    w = F + m (ë − ÿ),   y = P e,
+1. measure (bus): pose y_k, and the currents, which carry the real acceleration ÿ_k;
+2. estimate ``w_k = G_u^T (u − τ_actual)`` with u evaluated at the acceleration α_{k−1} the
+   impedance layer assumed: along an axis ``w_k = F + m (α_{k−1} − ÿ_k)``, m the axis'
+   task-space inertia (robot and rotors, ``G_u^T M_a G_u``);
+3. advance ``M ë + D ė + K e = w_k`` exactly over h (zero-order hold), command the pose
+   ``c_k = e_{k+1}`` and set ``α_k = (w_k − D ė_{k+1} − K e_{k+1}) / M``;
+4. the command reaches the servos after the bus delay; their closed loop (``servo_loop``,
+   at ``pid_rate_hz``, with the load inertia the motors see for motion along the axis)
+   moves the axis.
 
-with m the axis' task-space inertia (robot and rotors, ``G_u^T M_a G_u``) and P the servo
-loop seen from the axis. In z (period h): ``e = F_imp w``, accelerations as backward second
-differences ``Δ² = (z − 1)² / (h z)²``, so the closed loop from the applied force to the
-platform is ``y/F = P F_imp / (1 − m Δ² (1 − P) F_imp)``. With a perfect servo (P = 1) it is
-exactly the designed impedance.
+In z (period h), with ``E(z) = z (zI − Φ)^{-1} Γ`` the filter's outputs for e and ė, and
+``(P_y, P_a)`` the servo path from command to position and acceleration::
 
-P: the servo's discrete closed loop at ``pid_rate_hz`` with the bus delay as whole servo
-samples in front, lifted to the controller period (input held over h, output sampled every
-h: ``A^n``, ``Σ A^k B``), which is exact for the sampled loop.
+    w = F + m (z^{-1} A(z) − P_a(z) C(z)) w,   y = P_y(z) C(z) w,
+    C = z F_e,   A = (1 − D z F_ė − K z F_e) / M.
+
+With a perfect servo (P_y = 1, P_a = s² of the command) the loop reduces to the designed
+impedance. Viscous friction's share of the estimate (``G_u^T b_v G_u``, about 1 % of D) and
+the Coulomb friction are left out.
+
+The servo path: the discrete closed servo loop with the bus delay as whole servo samples in
+front, lifted to the controller period (input held over h, outputs sampled every h: ``A^n``,
+``Σ A^k B``), exact for the sampled loop.
 """
 from __future__ import annotations
 
@@ -29,8 +37,9 @@ import numpy as np
 from cosim.analysis import AnalysisError
 from cosim.analysis.margins import is_stable, with_delay
 from models.mx64 import MotorConstants, ServoConstants
+from cosim.analysis.inertia import task_axis_inertias
 from models.params import RobotParams
-from cosim.analysis.servo_loop import servo_closed_loop
+from cosim.analysis.servo_loop import servo_closed_loop_with_acceleration
 
 # Bus packets (reference/dynamixel-mx64.md): SYNC_WRITE of a 2-byte goal position to 6
 # servos, one BULK_READ of 6 entries, one status packet per servo. The read spans the control
@@ -63,6 +72,9 @@ class AxisImpedance:
         m, the robot's task-space inertia along the axis including rotors.
     servo_load_inertia_kgm2 : float
         Load inertia one motor sees when the platform moves along the axis (rotor excluded).
+    joint_per_axis : float
+        ``g = ‖G_u e_j‖``, rad of crank motion per unit of axis motion: a force F along the
+        axis loads each equivalent servo with F/g, and the servo's angle q is ``g y``.
     """
 
     mass: float
@@ -70,6 +82,17 @@ class AxisImpedance:
     stiffness: float
     task_inertia: float
     servo_load_inertia_kgm2: float
+    joint_per_axis: float
+
+
+def axis_impedances(robot: RobotParams, pose: np.ndarray) -> list[AxisImpedance]:
+    """The six axes at a pose, M, D, K from ``[controller.impedance]``."""
+    task_inertia, load, joint_per_axis = task_axis_inertias(robot, pose)
+    mass, damping, stiffness = (robot.array(f"controller.impedance.{key}")
+                                for key in ("mass", "damping", "stiffness"))
+    return [AxisImpedance(float(mass[j]), float(damping[j]), float(stiffness[j]),
+                          float(task_inertia[j]), float(load[j]), float(joint_per_axis[j]))
+            for j in range(6)]
 
 
 def lift(sys: ct.LTI, factor: int) -> ct.StateSpace:
@@ -87,51 +110,110 @@ def lift(sys: ct.LTI, factor: int) -> ct.StateSpace:
 
 def servo_as_seen_by_axis(motor: MotorConstants, servo: ServoConstants,
                           axis: AxisImpedance, delay_s: float, period_s: float) -> ct.StateSpace:
-    """P: commanded to reached axis position at the controller period, bus delay included."""
+    """Servo path of one axis at the controller period: ``[c, F]`` to ``[y, ÿ]``.
+
+    c is the commanded axis deviation, F the applied force along the axis; y and ÿ the
+    reached deviation and acceleration (axis units). The command passes the bus delay.
+    """
     factor = period_s / servo.pid_period_s
     if abs(factor - round(factor)) > 1e-9:
         raise AnalysisError(f"controller period {period_s} s is not a whole number of servo "
                             f"periods ({servo.pid_period_s} s)")
-    closed = servo_closed_loop(motor, servo, axis.servo_load_inertia_kgm2)
-    return lift(with_delay(closed, delay_s), int(round(factor)))
+    if not delay_s > 0.0:
+        raise AnalysisError(f"delay_s must be positive (a command reaches the servos at the "
+                            f"next servo sample at the earliest), got {delay_s}")
+    closed = servo_closed_loop_with_acceleration(motor, servo, axis.servo_load_inertia_kgm2)
+    command_delay = ct.append(with_delay(ct.ss([], [], [], [[1.0]], servo.pid_period_s),
+                                         delay_s), ct.ss([], [], [], [[1.0]], servo.pid_period_s))
+    ticks_per_axis = axis.joint_per_axis * servo.ticks_per_rad
+    scale_in = np.diag([ticks_per_axis, 1.0 / axis.joint_per_axis])
+    scale_out = np.eye(2) / ticks_per_axis
+    return lift(scale_out * closed * command_delay * scale_in, int(round(factor)))
 
 
-def impedance_filter(axis: AxisImpedance, period_s: float) -> ct.TransferFunction:
-    """F_imp: wrench to deviation, ``1 / (M s² + D s + K)`` with a zero-order hold."""
-    return ct.c2d(ct.tf([1.0], [axis.mass, axis.damping, axis.stiffness]), period_s, "zoh")
+def impedance_filter(axis: AxisImpedance, period_s: float) -> ct.StateSpace:
+    """The impedance layer: wrench w_k to ``[c_k, α_k]`` (commanded ``e_{k+1}`` and assumed ë).
+
+    ``x_{k+1} = Φ x_k + Γ w_k`` (exact, zero-order hold), ``c_k = e_{k+1}``,
+    ``α_k = (w_k − D ė_{k+1} − K e_{k+1}) / M``.
+    """
+    continuous = ct.ss([[0.0, 1.0], [-axis.stiffness / axis.mass, -axis.damping / axis.mass]],
+                       [[0.0], [1.0 / axis.mass]], np.eye(2), np.zeros((2, 1)))
+    discrete = ct.c2d(continuous, period_s, "zoh")
+    phi, gamma = discrete.A, discrete.B
+    after = np.vstack([np.array([[1.0, 0.0]]),
+                       -np.array([[axis.stiffness, axis.damping]]) / axis.mass])
+    feedthrough = np.array([[0.0], [1.0 / axis.mass]])
+    return ct.ss(phi, gamma, after @ phi, after @ gamma + feedthrough, period_s)
 
 
-def estimator_feedback(axis: AxisImpedance, servo_path: ct.LTI) -> ct.LTI:
-    """``m Δ² (1 − P)``: the wrench estimate's dependence on the deviation command."""
-    h = servo_path.dt
-    second_difference = ct.tf([1.0, -2.0, 1.0], [h * h, 0.0, 0.0], h)
-    return axis.task_inertia * second_difference * (1 - servo_path)
+def estimator_loop(motor: MotorConstants, servo: ServoConstants, axis: AxisImpedance,
+                   delay_s: float, period_s: float) -> ct.LTI:
+    """Loop transfer ``L = −m (z^{-1} A − P_ac C)`` of the wrench estimate (``w ∝ 1/(1 + L)``)."""
+    servo_path = servo_as_seen_by_axis(motor, servo, axis, delay_s, period_s)
+    layer = impedance_filter(axis, period_s)
+    one_period_late = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]], period_s)
+    return -axis.task_inertia * (one_period_late * layer[1, 0] - servo_path[1, 0] * layer[0, 0])
 
 
 def impedance_closed_loop(motor: MotorConstants, servo: ServoConstants, axis: AxisImpedance,
-                          delay_s: float, period_s: float) -> ct.LTI:
-    """Applied force to platform deviation ``y/F`` of one axis (discrete, period h)."""
+                          delay_s: float, period_s: float) -> ct.StateSpace:
+    """Applied force to platform deviation ``y/F`` of one axis (discrete, period h).
+
+    ``y/F = P_yc C (1 − m P_aF) / (1 + L) + P_yF``: through the estimate and the impedance
+    layer, plus the servo's own compliance to the force.
+    """
     servo_path = servo_as_seen_by_axis(motor, servo, axis, delay_s, period_s)
-    deviation = ct.feedback(impedance_filter(axis, period_s),
-                            estimator_feedback(axis, servo_path), sign=1)
-    return servo_path * deviation
+    layer = impedance_filter(axis, period_s)
+    unit = ct.ss([], [], [], [[1.0]], period_s)
+    loop = estimator_loop(motor, servo, axis, delay_s, period_s)
+    wrench_per_force = ct.feedback(unit, loop) * (unit - axis.task_inertia * servo_path[1, 1])
+    return servo_path[0, 0] * layer[0, 0] * wrench_per_force + servo_path[0, 1]
 
 
-def impedance_open_loop(motor: MotorConstants, servo: ServoConstants, axis: AxisImpedance,
-                        delay_s: float, period_s: float) -> ct.LTI:
-    """Loop transfer ``L = −m Δ² (1 − P) F_imp`` (closed loop ``1/(1 + L)``)."""
-    servo_path = servo_as_seen_by_axis(motor, servo, axis, delay_s, period_s)
-    return -1 * estimator_feedback(axis, servo_path) * impedance_filter(axis, period_s)
+def simulate_impedance_response(motor: MotorConstants, servo: ServoConstants,
+                                axis: AxisImpedance, delay_s: float, period_s: float,
+                                force: np.ndarray, engage_step: int) -> np.ndarray:
+    """Axis deviation y_k under a force sequence, the impedance layer engaged from a step on.
+
+    Before ``engage_step`` the controller holds its pose (the force monitor's stop: no
+    wrench into the layer, assumed acceleration 0) and only the servos' compliance acts;
+    from then on the loop of :func:`impedance_closed_loop` runs from rest. With
+    ``engage_step = 0`` this is that system's forced response.
+    """
+    path = servo_as_seen_by_axis(motor, servo, axis, delay_s, period_s)
+    layer = impedance_filter(axis, period_s)
+    x_servo, x_layer = np.zeros(path.nstates), np.zeros(layer.nstates)
+    assumed_acc, command = 0.0, 0.0
+    deviation = np.empty(len(force))
+    for k, force_k in enumerate(np.asarray(force, dtype=float)):
+        reached, acc = path.C @ x_servo + path.D[:, 1] * force_k   # D[:, 0] = 0: bus delay
+        deviation[k] = reached
+        if k >= engage_step:
+            wrench = force_k + axis.task_inertia * (assumed_acc - acc)
+            command, assumed_acc = layer.C @ x_layer + layer.D[:, 0] * wrench
+            x_layer = layer.A @ x_layer + layer.B[:, 0] * wrench
+        x_servo = path.A @ x_servo + path.B @ np.array([command, force_k])
+    return deviation
 
 
 def impedance_delay_limit_s(motor: MotorConstants, servo: ServoConstants, axis: AxisImpedance,
                             period_s: float, max_delay_s: float) -> float:
-    """Largest bus delay (whole servo samples) with a stable loop; inf if stable to ``max_delay_s``."""
+    """Largest bus delay (whole servo samples, from one) with a stable loop.
+
+    inf if the loop is stable for every delay up to ``max_delay_s``.
+
+    Raises
+    ------
+    AnalysisError
+        If the loop is unstable already without delay.
+    """
     n_max = int(math.floor(max_delay_s / servo.pid_period_s + 1e-9))
-    for n in range(n_max + 1):
+    for n in range(1, n_max + 1):
         loop = impedance_closed_loop(motor, servo, axis, n * servo.pid_period_s, period_s)
         if not is_stable(loop):
-            if n == 0:
-                raise AnalysisError("impedance loop is unstable without any bus delay")
+            if n == 1:
+                raise AnalysisError("impedance loop is unstable already at the shortest bus "
+                                    "delay (one servo sample)")
             return (n - 1) * servo.pid_period_s
     return math.inf

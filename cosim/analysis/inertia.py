@@ -68,18 +68,25 @@ def load_inertia_range(robot: RobotParams, n_rings: int = 3, n_heights: int = 5
                             worst_leg=int(worst_leg))
 
 
-def task_axis_inertias(robot: RobotParams, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per task-space axis at a pose: the task inertia m (robot and rotors, ``G_u^T M_a G_u``)
-    and the load inertia one motor sees for motion along the axis (rotor excluded).
+def task_axis_inertias(robot: RobotParams, pose: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What the servos see of each task-space axis at a pose.
 
-    The second is the Rayleigh quotient ``(G_u^T M_a G_u)_jj / (G_u^T G_u)_jj`` of the load
-    inertia: the servo loops see the axis as this inertia per motor.
+    Returns
+    -------
+    task_inertia : ndarray, shape (6,)
+        m_j = ``(G_u^T M_a G_u)_jj``, robot and rotors (kg or kg·m²).
+    load_inertia_kgm2 : ndarray, shape (6,)
+        ``(G_u^T M_a,load G_u)_jj / g_j²``: the load inertia per motor for motion along the
+        axis (rotor excluded), so that ``m_j = g_j² (load + N² J_rotor)``.
+    joint_per_axis : ndarray, shape (6,)
+        ``g_j = ‖G_u e_j‖``, rad of crank motion per unit of axis motion.
     """
     load_core = ControllerCore(robot, include_rotor_inertia=False)
     full_core = ControllerCore(robot, include_rotor_inertia=True)
     G, _ = load_core.loop_jacobian(pose, np.zeros(6))
     g_u = G[ACTUATED_ROWS]
+    joint_per_axis_sq = np.diag(g_u.T @ g_u)
     task_inertia = np.diag(g_u.T @ actuator_inertia_kgm2(full_core, pose) @ g_u)
-    load = np.diag(g_u.T @ actuator_inertia_kgm2(load_core, pose) @ g_u) \
-        / np.diag(g_u.T @ g_u)
-    return task_inertia, load
+    load = np.diag(g_u.T @ actuator_inertia_kgm2(load_core, pose) @ g_u) / joint_per_axis_sq
+    return task_inertia, load, np.sqrt(joint_per_axis_sq)

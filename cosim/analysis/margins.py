@@ -150,8 +150,12 @@ def loop_margins(open_loop: ct.LTI) -> LoopMargins:
     _require_siso(open_loop, "loop_margins")
     if not is_stable(ct.feedback(open_loop, 1)):
         raise AnalysisError("loop_margins: the closed loop is unstable, margins are undefined")
+    # Discrete loops: 'frd' (frequency response). The polynomial method loses all accuracy
+    # on the high-order discrete loops of this package (a 23-state impedance loop: GM 1.54
+    # instead of the 1.77 that bisection on the gain confirms).
+    method = "frd" if open_loop.isdtime(strict=True) else "best"
     gain_margins, phase_margins_deg, _, _, crossovers_rad_s, _ = ct.stability_margins(
-        open_loop, returnall=True)
+        open_loop, returnall=True, method=method)
     gain_margins = np.atleast_1d(gain_margins)
     # The gain margin that matters is the smallest factor above 1 (gain increase).
     rising = gain_margins[gain_margins > 1.0]

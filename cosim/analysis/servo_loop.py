@@ -43,8 +43,12 @@ def with_gain_registers(servo: ServoConstants, p_register: int, i_register: int,
                                kd_pwm_s_per_tick=kd)
 
 
-def motor_plant(motor: MotorConstants, load_inertia_kgm2: float) -> ct.TransferFunction:
-    """Continuous plant from motor voltage (V) to joint angle (rad), output side of the gear.
+def motor_plant(motor: MotorConstants, load_inertia_kgm2: float) -> ct.StateSpace:
+    """Continuous plant, output side of the gear: ``[V, τ_load]`` to ``[q, q̈]``.
+
+    Inputs: motor voltage (V) and an external torque on the crank (N·m, positive along q);
+    states ``[q, q̇]``; outputs the angle (rad) and ``q̈ = (η N k_t V/R + τ_load − d q̇)/J``
+    (rad/s²), the acceleration the measured current carries (the impedance loop needs it).
 
     Parameters
     ----------
@@ -56,7 +60,21 @@ def motor_plant(motor: MotorConstants, load_inertia_kgm2: float) -> ct.TransferF
         raise AnalysisError(f"motor_plant: load_inertia_kgm2 must be >= 0, got {load_inertia_kgm2}")
     inertia_kgm2 = motor.reflected_inertia_kgm2 + load_inertia_kgm2
     damping_Nms = motor.emf_damping_Nms + motor.viscous_friction_Nms
-    return ct.tf([motor.torque_per_voltage_Nm_per_V], [inertia_kgm2, damping_Nms, 0.0])
+    torque_per_volt = motor.torque_per_voltage_Nm_per_V
+    inputs = np.array([[torque_per_volt, 1.0]]) / inertia_kgm2
+    return ct.ss([[0.0, 1.0], [0.0, -damping_Nms / inertia_kgm2]],
+                 np.vstack([np.zeros((1, 2)), inputs]),
+                 [[1.0, 0.0], [0.0, -damping_Nms / inertia_kgm2]],
+                 np.vstack([np.zeros((1, 2)), inputs]))
+
+
+def _plant_ticks(motor: MotorConstants, servo: ServoConstants,
+                 load_inertia_kgm2: float) -> ct.StateSpace:
+    """The plant with the hold at ``pid_rate_hz``: ``[PWM units, N·m]`` to ``[ticks, ticks/s²]``."""
+    volts_per_pwm = motor.supply_voltage_V / servo.pwm_full_scale
+    scale_in = np.diag([volts_per_pwm, 1.0])
+    return ct.c2d(servo.ticks_per_rad * motor_plant(motor, load_inertia_kgm2) * scale_in,
+                  servo.pid_period_s, method="zoh")
 
 
 def servo_pid(servo: ServoConstants) -> ct.TransferFunction:
@@ -71,16 +89,31 @@ def servo_pid(servo: ServoConstants) -> ct.TransferFunction:
 def servo_open_loop(motor: MotorConstants, servo: ServoConstants,
                     load_inertia_kgm2: float) -> ct.TransferFunction:
     """Discrete loop transfer function, tick error to present ticks, at ``pid_rate_hz``."""
-    volts_per_pwm = motor.supply_voltage_V / servo.pwm_full_scale
-    plant_ticks = ct.c2d(motor_plant(motor, load_inertia_kgm2) * servo.ticks_per_rad,
-                         servo.pid_period_s, method="zoh")
-    return servo_pid(servo) * volts_per_pwm * plant_ticks
+    position = ct.tf(_plant_ticks(motor, servo, load_inertia_kgm2)[0, 0])   # PWM to ticks
+    return servo_pid(servo) * ct.minreal(position, verbose=False)
 
 
 def servo_closed_loop(motor: MotorConstants, servo: ServoConstants,
                       load_inertia_kgm2: float) -> ct.TransferFunction:
     """Discrete closed servo loop, goal ticks to present ticks (unit DC gain with I > 0)."""
     return ct.feedback(servo_open_loop(motor, servo, load_inertia_kgm2), 1)
+
+
+def servo_closed_loop_with_acceleration(motor: MotorConstants, servo: ServoConstants,
+                                        load_inertia_kgm2: float) -> ct.StateSpace:
+    """Discrete closed servo loop: ``[goal ticks, load torque N·m]`` to ``[ticks, ticks/s²]``.
+
+    The acceleration is the one at the sample instants, after the PID output of that sample
+    is applied (what the current read at that instant carries). The load torque is held over
+    each servo sample.
+    """
+    plant = _plant_ticks(motor, servo, load_inertia_kgm2)
+    pid = ct.ss(servo_pid(servo))
+    dt = servo.pid_period_s
+    # error -> PWM on input 0, load torque passed through on input 1
+    controller = ct.append(pid, ct.ss([], [], [], [[1.0]], dt))
+    forward = plant * controller
+    return ct.feedback(forward, ct.ss([], [], [], [[1.0, 0.0], [0.0, 0.0]], dt))
 
 
 @dataclasses.dataclass(frozen=True)
