@@ -12,8 +12,11 @@ variable names of the FMU (``fmus/plant``), usable and testable without FMI.
 """
 from __future__ import annotations
 
+import atexit
 import math
 import re
+import threading
+import weakref
 from dataclasses import dataclass, field
 
 import exudyn as exu
@@ -256,6 +259,78 @@ OUTPUTS: dict[str, tuple[int, bool]] = {
 _INDEXED = re.compile(r"^(\w+)\[(\d+)\]$")
 
 
+class _SolverThread:
+    """Exudyn's time integration as one long ``SolveSystem`` call, paused between steps.
+
+    Re-entering ``SolveSteps`` from outside recomputes and refactorises the Newton Jacobian
+    on every call, which costs more than the step itself. Here the solver runs on its own
+    thread and its pre-step user function hands control back after every step: ``step()``
+    lets exactly one step run and waits for it, so the caller changes drive torques and
+    loads between steps exactly as a pre-step function would, and modified Newton keeps its
+    Jacobian across steps as in a standalone ``SolveDynamic``. Only one thread runs at a time.
+    """
+
+    STEPS_AHEAD = 10 ** 9          # the run's nominal length; it is stopped long before
+    running: "weakref.WeakSet[_SolverThread]" = weakref.WeakSet()
+
+    def __init__(self, mbs, settings, start_s: float, step_s: float) -> None:
+        self.step_s = step_s
+        self._resume = threading.Semaphore(0)
+        self._paused = threading.Semaphore(0)
+        self._stopping = False
+        self.failure: str | None = None
+        settings.timeIntegration.startTime = start_s
+        settings.timeIntegration.endTime = start_s + self.STEPS_AHEAD * step_s
+        settings.timeIntegration.numberOfSteps = self.STEPS_AHEAD
+        mbs.SetPreStepUserFunction(self._pre_step)
+        self._thread = threading.Thread(target=self._run, args=(mbs, settings),
+                                        name="rss6-plant-solver", daemon=True)
+        self._thread.start()
+        self.running.add(self)
+        self._wait()                # until the solver is initialised and asks for step 1
+
+    def _run(self, mbs, settings) -> None:
+        try:
+            solver = exu.MainSolverImplicitSecondOrder()
+            if not solver.SolveSystem(mbs, settings) and not self._stopping:
+                self.failure = "Exudyn solver did not converge"
+        except Exception as error:     # reported to the caller by step()
+            self.failure = f"Exudyn solver failed: {error}"
+        finally:
+            self._stopping = True
+            self._paused.release()
+
+    def _pre_step(self, mbs, end_time_s) -> bool:
+        self._paused.release()
+        self._resume.acquire()
+        return not self._stopping
+
+    def _wait(self) -> None:
+        self._paused.acquire()
+        if self.failure is not None or self._stopping:
+            raise PlantError(f"do_step: {self.failure or 'the solver stopped'}")
+
+    def step(self) -> None:
+        """Let the solver take one step and wait until it has."""
+        self._resume.release()
+        self._wait()
+
+    def stop(self) -> None:
+        if not self._stopping:
+            self._stopping = True
+            self._resume.release()
+            self._thread.join(timeout=10.0)
+
+    @classmethod
+    def stop_all(cls) -> None:
+        """Stop every solver thread: a thread killed inside Exudyn aborts the process."""
+        for solver_thread in list(cls.running):
+            solver_thread.stop()
+
+
+atexit.register(_SolverThread.stop_all)
+
+
 class Rss6PlantSim:
     """The plant, stepped from outside: ``setup(pose)``, then ``set`` / ``do_step`` / ``get``.
 
@@ -322,6 +397,7 @@ class Rss6PlantSim:
                         for name, (size, integer) in OUTPUTS.items()}
         self.time_s = 0.0
         self._mbs = None
+        self._thread = None
 
     # ------------------------------------------------------------ building
 
@@ -401,6 +477,7 @@ class Rss6PlantSim:
         settings.solution.file.write = False
         settings.solution.sensors.writePeriod = 1e9
         settings.timeIntegration.verboseMode = 0
+        settings.show.computationTime = False
         settings.timeIntegration.generalizedAlpha.spectralRadius = self.spectral_radius
         settings.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
         settings.timeIntegration.newton.useModifiedNewton = True
@@ -409,8 +486,7 @@ class Rss6PlantSim:
         settings.timeIntegration.numberOfSteps = 1
         settings.timeIntegration.endTime = 1e-3
         self._system, self._mbs, self._settings = system, mbs, settings
-        self._solver = exu.MainSolverImplicitSecondOrder()
-        self._solver_ready = False
+        self._thread = None
         ode2_index = np.array([mbs.GetNodeODE2Index(n) for n in self._nodes])
         self._state_columns = ode2_index[:, None] + np.arange(7)
         reference = np.asarray(mbs.systemData.GetODE2Coordinates(
@@ -607,21 +683,72 @@ class Rss6PlantSim:
         for k in range(int(round(duration_s / step_s))):
             self.do_step(start + k * step_s, step_s)
 
+    def solve_standalone(self, goal_ticks: np.ndarray, step_s: float) -> None:
+        """Run a whole goal sequence in ONE Exudyn ``SolveDynamic`` call (benchmark reference).
+
+        The same model, drives and loads as :meth:`do_step` with one substep, but the
+        servo update runs in Exudyn's pre-step user function instead of between calls.
+        Only the final state is kept (outputs are updated at the end).
+
+        Parameters
+        ----------
+        goal_ticks : ndarray, shape (n_steps, 6)
+            Goal position registers for each step.
+        step_s : float
+            Exudyn step size.
+        """
+        if self._mbs is None:
+            raise PlantError("solve_standalone: setup(start_pose) must be called first")
+        goal_ticks = np.asarray(goal_ticks)
+        start = self.time_s
+        self._restart_from_present_state()
+
+        def pre_step(mbs, end_time):
+            index = min(int(round((end_time - start) / step_s)) - 1, len(goal_ticks) - 1)
+            self.time_s = start + index * step_s
+            self._read_state()
+            self.inputs["dxl_goal_position"][:] = goal_ticks[index]
+            self._update_drives()
+            self._apply_loads()
+            return True
+
+        settings = self._settings
+        settings.timeIntegration.startTime = start
+        settings.timeIntegration.endTime = start + len(goal_ticks) * step_s
+        settings.timeIntegration.numberOfSteps = len(goal_ticks)
+        self._mbs.SetPreStepUserFunction(pre_step)
+        self._mbs.SolveDynamic(settings, solverType=exu.DynamicSolverType.GeneralizedAlpha)
+        self.time_s = start + len(goal_ticks) * step_s
+        self._restart_from_present_state()
+        self._read_state()
+        self._update_outputs()
+
     def _solve(self, t: float, h: float) -> None:
-        solver, settings = self._solver, self._settings
-        if not self._solver_ready:
-            settings.timeIntegration.startTime = t
-            settings.timeIntegration.endTime = t + h
-            settings.timeIntegration.numberOfSteps = 1
-            solver.InitializeSolver(self._mbs, settings)
-            self._solver_ready = True
-        solver.it.startTime = t
-        solver.it.endTime = t + h
-        solver.it.currentTime = t
-        solver.it.numberOfSteps = 1
-        solver.it.currentStepSize = h
-        if not solver.SolveSteps(self._mbs, settings):
-            raise PlantError(f"do_step: Exudyn solver did not converge at t = {t:.6f} s")
+        """One Exudyn step from t to t + h on the solver thread (see :class:`_SolverThread`)."""
+        if self._thread is not None and abs(h - self._thread.step_s) > 1e-12 * h:
+            self._restart_from_present_state()
+        if self._thread is None:
+            self._thread = _SolverThread(self._mbs, self._settings, t, h)
+        self._thread.step()
+
+    def _restart_from_present_state(self) -> None:
+        """Stop the solver thread; the next solve starts from the present state."""
+        self.close()
+        data = self._mbs.systemData
+        initial = exu.ConfigurationType.Initial
+        data.SetODE2Coordinates(data.GetODE2Coordinates(), configuration=initial)
+        data.SetODE2Coordinates_t(data.GetODE2Coordinates_t(), configuration=initial)
+        data.SetAECoordinates(data.GetAECoordinates(), configuration=initial)
+        data.SetDataCoordinates(data.GetDataCoordinates(), configuration=initial)
+
+    def close(self) -> None:
+        """Stop the solver thread (also done when the plant is garbage collected)."""
+        if self._thread is not None:
+            self._thread.stop()
+            self._thread = None
+
+    def __del__(self) -> None:
+        self.close()
 
     # ------------------------------------------------------------ outputs
 
