@@ -23,7 +23,8 @@ from cosim.sweep.probe import impedance_step
 RUNS = 16
 STEPS_PER_RUN = {"full": 600_000, "quick": 150_000}
 STUDY = {
-    "study": {"name": "bench_sweep", "scenario": "wrench_static"},
+    "study": {"name": "bench_sweep", "scenario": "wrench_static",
+              "runner": "cosim.sweep.probe:impedance_step"},
     "parameters": {"stiffness": {"set": "probe.stiffness", "values": [200.0, 400.0, 600.0, 800.0]},
                    "delay": {"set": "probe.delay_s", "values": [0.0, 0.005, 0.01, 0.02]}},
     "figures": {"overshoot_pct": "overshoot_pct", "stable": "stable"},
@@ -35,7 +36,7 @@ def timed_study(n_workers: int, steps: int, out_dir: Path) -> tuple[float, float
     study = parse_study({**STUDY, "sets": {"probe.steps": steps}})
     with dask_client(None, n_workers) as client:
         client.run(impedance_step, None, {"probe.steps": "1"}, {})   # imports done beforehand
-        result = run_study(study, out_dir, client, run_one=impedance_step)
+        result = run_study(study, out_dir, client)
     if len(result.records) != RUNS or result.failed:
         raise RuntimeError(f"bench study incomplete: {len(result.records)} of {RUNS} runs, "
                            f"failed: {result.failed}")

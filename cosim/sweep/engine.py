@@ -7,9 +7,10 @@ Records are appended to a journal (``runs.jsonl``) as they arrive, so a study in
 any point resumes where it stopped: a run whose record is in the journal with the same values
 and status ``ok`` is not run again; failed runs are tried again.
 
-The run function is ``run_one(scenario, sets, swaps) -> summary``; the default calls the
-co-simulation master, :func:`cosim.run_scenario`. Any other module-level function with that
-signature works (the tests and the benchmark use :mod:`cosim.sweep.probe`).
+The run function is ``run_one(scenario, sets, swaps) -> summary``, named by the study's
+``runner``; the default calls the co-simulation master, :func:`cosim.run_scenario`. Any other
+module-level function with that signature works (:mod:`cosim.sweep.stability` adds the
+analysis's prediction; the tests and the benchmark use :mod:`cosim.sweep.probe`).
 """
 from __future__ import annotations
 
@@ -32,12 +33,13 @@ STATUS_OK = "ok"
 STATUS_FAILED = "failed"
 
 
-def run_scenario(scenario: Path, sets: Mapping[str, str],
-                 swaps: Mapping[str, Path]) -> Mapping[str, Any]:
-    """The default run function: one co-simulation by the master, returning its summary."""
+def run_scenario(scenario: Path, sets: Mapping[str, str], swaps: Mapping[str, Path],
+                 out_dir: Path | None = None) -> Mapping[str, Any]:
+    """The default run function: one co-simulation by the master, returning its summary
+    (results and plots written to ``out_dir`` if given)."""
     import cosim
 
-    return cosim.run_scenario(scenario, out_dir=None, sets=sets, swaps=swaps or None)
+    return cosim.run_scenario(scenario, out_dir=out_dir, sets=sets, swaps=swaps or None)
 
 
 class FmuShipment(WorkerPlugin):

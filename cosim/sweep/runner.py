@@ -5,15 +5,15 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any, Mapping
+from typing import IO, Any
 
 from models.params import load_robot
 
 from .design import design_runs, run_sets
 from .engine import (JOURNAL_NAME, STATUS_OK, Execution, FmuShipment, Progress,
-                     RunFunction, drop_partial_record, execute_in_process, execute_on_client, pending_runs,
-                     read_journal, run_scenario, scenario_fmus)
-from .study import Study, StudyError, resolve_runner
+                     drop_partial_record, execute_in_process, execute_on_client, pending_runs,
+                     read_journal, scenario_fmus)
+from .study import SCENARIO_RUNNERS, Study, StudyError, resolve_runner
 from .table import TABLE_NAME, write_table
 
 
@@ -44,9 +44,12 @@ class StudyResult:
 
 
 def run_study(study: Study, out_dir: Path, client: Any = None,
-              run_one: RunFunction | None = None, fmus: Mapping[str, Path] | None = None,
               progress: IO[str] | None = None) -> StudyResult:
     """Run every run of a study that has no result yet and write the results table.
+
+    Each run calls the study's runner. A runner that co-simulates (:data:`SCENARIO_RUNNERS`)
+    needs the scenario file, and on a cluster the scenario's FMUs are shipped to every worker
+    once (:class:`~cosim.sweep.engine.FmuShipment`) and handed to the runner as ``swaps``.
 
     Parameters
     ----------
@@ -55,13 +58,6 @@ def run_study(study: Study, out_dir: Path, client: Any = None,
         Holds the journal ``runs.jsonl`` and the table ``results.csv``; reusing it resumes.
     client : distributed.Client, optional
         Run on this Dask cluster; without it, run in this process one after the other.
-    run_one : callable, optional
-        ``run_one(scenario, sets, swaps) -> summary``, a module-level function; by default
-        the study's ``runner``.
-    fmus : mapping, optional
-        Component -> FMU file to ship to each worker once; the run function gets the worker's
-        local copies as ``swaps``. By default, on a cluster with the master as run function,
-        the FMUs of the scenario's system.
     progress : text stream, optional
         Where to show progress (nothing is shown without it).
 
@@ -72,7 +68,7 @@ def run_study(study: Study, out_dir: Path, client: Any = None,
     Raises
     ------
     StudyError
-        If the master is the run function and the scenario file does not exist.
+        If the study's runner co-simulates and the scenario file does not exist.
     cosim.ScenarioError
         If the scenario's FMUs cannot be found for shipping.
     """
@@ -84,16 +80,15 @@ def run_study(study: Study, out_dir: Path, client: Any = None,
     todo = pending_runs(runs, journal)
     nominal = load_robot().values
     sets = [run_sets(study, run, nominal) for run in todo]
-    if run_one is None:
-        run_one = resolve_runner(study.runner, f"{study.name}: study.runner")
+    run_one = resolve_runner(study.runner, f"{study.name}: study.runner")
     execution = Execution(scenario=study.scenario, figures=study.figures, run_one=run_one)
-    if run_one is run_scenario and not study.scenario.is_file():
-        raise StudyError(f"{study.source or study.name}: study.scenario: no scenario file "
-                         f"{study.scenario}")
-    if fmus is None and client is not None and run_one is run_scenario:
-        fmus = scenario_fmus(study.scenario)
-    if client is not None and fmus:
-        client.register_plugin(FmuShipment(fmus), name=FmuShipment.name)
+    if study.runner in SCENARIO_RUNNERS:
+        if not study.scenario.is_file():
+            raise StudyError(f"{study.source or study.name}: study.scenario: no scenario "
+                             f"file {study.scenario}")
+        if client is not None:
+            client.register_plugin(FmuShipment(scenario_fmus(study.scenario)),
+                                   name=FmuShipment.name)
     records = (execute_in_process(execution, todo, sets) if client is None
                else execute_on_client(execution, todo, sets, client, study.name))
     shown = Progress(len(todo), study.name, progress) if progress is not None else None

@@ -45,6 +45,8 @@ DRAW_KINDS = ("uniform", "normal", "integers", "choice")
 PLOT_KINDS = ("histogram", "scatter", "stability")
 RESERVED_COLUMNS = ("run_id", "status", "error")
 DEFAULT_RUNNER = "cosim.sweep.engine:run_scenario"
+# runners that co-simulate the study's scenario (and so need it, and its FMUs on each worker)
+SCENARIO_RUNNERS = (DEFAULT_RUNNER, "cosim.sweep.stability:impedance_stability")
 
 
 class StudyError(ValueError):

@@ -1,0 +1,120 @@
+"""Run function of stability studies: the co-simulated outcome of a run and the stability
+analysis's prediction for the same parameters, side by side.
+
+:func:`impedance_stability` runs the scenario (a sustained push that puts the controller in
+COMPLIANT mode), judges from the recorded platform pose whether the motion settled on the axes
+whose impedance the run varies, and asks :mod:`cosim.analysis.impedance_loop` whether the
+impedance loop of those axes is stable with the run's controller parameters. The study then reports how often the two agree.
+"""
+from __future__ import annotations
+
+import re
+import tempfile
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from models.params import SCHEMA, load_robot
+
+from .engine import run_scenario
+
+CONTROLLER_PREFIX = "controller."
+IMPEDANCE_PREFIX = "controller.impedance."
+SETTLE_WINDOW_FRACTION = 0.25       # over the last quarter of the run, each judged axis ...
+SETTLE_BAND_M = 1e-3                # ... stays within this peak-to-peak (positions)
+SETTLE_BAND_RAD = 1e-2              # ... or this (angles)
+POSE_SIGNALS = [f"plant.pose[{i}]" for i in range(1, 7)]
+_INDEXED = re.compile(r"^(?P<key>[^\[\]]+)\[(?P<index>\d+)\]$")
+
+
+def controller_overrides(sets: Mapping[str, str]) -> dict[str, Any]:
+    """Robot-file overrides equivalent to the run's controller parameters.
+
+    The controller FMU's parameters are the robot file's keys (lists as 1-based ``key[i]``),
+    so ``controller.controller.impedance.damping[1] = 40`` is entry 0 of
+    ``controller.impedance.damping``. Entries not set keep their nominal values.
+    """
+    nominal = load_robot()
+    overrides: dict[str, Any] = {}
+    for name, text in sets.items():
+        if not name.startswith(CONTROLLER_PREFIX):
+            continue
+        variable = name[len(CONTROLLER_PREFIX):]
+        match = _INDEXED.match(variable)
+        key = match["key"] if match else variable
+        if key not in SCHEMA:
+            continue                       # a controller input that is not a robot parameter
+        if match:
+            values = list(overrides.get(key, nominal[key]))
+            values[int(match["index"]) - 1] = float(text)
+            overrides[key] = values
+        else:
+            overrides[key] = float(text)
+    return overrides
+
+
+def impedance_axes(sets: Mapping[str, str]) -> list[int]:
+    """The task-space axes (0-based: x, y, z, roll, pitch, yaw) whose impedance the run sets;
+    all six if it sets none."""
+    axes = set()
+    for name in sets:
+        match = _INDEXED.match(name[len(CONTROLLER_PREFIX):])
+        if name.startswith(CONTROLLER_PREFIX + IMPEDANCE_PREFIX) and match:
+            axes.add(int(match["index"]) - 1)
+    return sorted(axes) if axes else list(range(6))
+
+
+def predicted_stable(sets: Mapping[str, str]) -> bool:
+    """The analysis's verdict: the impedance loop of each axis the run sets
+    (:func:`impedance_axes`) is stable at the home pose with the run's controller parameters
+    and the bus's cycle as delay."""
+    from cosim.analysis.impedance_loop import (axis_impedances, bus_cycle_time_s,
+                                               impedance_closed_loop)
+    from cosim.analysis.margins import is_stable
+    from models.mx64 import MotorConstants, ServoConstants
+
+    robot = load_robot(overrides=controller_overrides(sets))
+    motor, servo = MotorConstants.from_robot(robot), ServoConstants.from_robot(robot)
+    delay_s, period_s = bus_cycle_time_s(robot), robot["bus.control_period_s"]
+    axes = axis_impedances(robot, robot.home_pose)
+    return all(is_stable(impedance_closed_loop(motor, servo, axes[i], delay_s, period_s))
+               for i in impedance_axes(sets))
+
+
+def settled_spread(results: np.ndarray) -> np.ndarray:
+    """Peak-to-peak of each pose coordinate (m, m, m, rad, rad, rad) over the last
+    :data:`SETTLE_WINDOW_FRACTION` of the run, shape (6,)."""
+    missing = [name for name in POSE_SIGNALS if name not in results.dtype.names]
+    if missing:
+        raise KeyError(f"the stability outcome needs the recorded signals {missing}")
+    time_s = results["time"]
+    window = time_s >= time_s[-1] - SETTLE_WINDOW_FRACTION * (time_s[-1] - time_s[0])
+    pose = np.column_stack([results[name][window] for name in POSE_SIGNALS])
+    return pose.max(axis=0) - pose.min(axis=0)
+
+
+def impedance_stability(scenario: Path, sets: Mapping[str, str],
+                        swaps: Mapping[str, Path]) -> dict[str, Any]:
+    """One co-simulation and its predicted outcome: the run-function signature.
+
+    Returns
+    -------
+    dict
+        The master's summary (without plot paths), plus ``stable`` (on every axis of
+        :func:`impedance_axes` the platform settled: peak-to-peak below
+        :data:`SETTLE_BAND_M` or :data:`SETTLE_BAND_RAD` over the last quarter of the run),
+        ``settle_band_mm`` (largest such position spread), ``settle_band_mrad`` (angle) and
+        ``predicted_stable`` (:func:`predicted_stable`).
+    """
+    with tempfile.TemporaryDirectory(prefix="rss6-stability-") as scratch:
+        summary = dict(run_scenario(scenario, sets, swaps, out_dir=Path(scratch)))
+        results = np.load(Path(scratch) / "results.npy")
+    summary.pop("plots", None)
+    spread = settled_spread(results)
+    axes = impedance_axes(sets)
+    limits = np.array([SETTLE_BAND_M] * 3 + [SETTLE_BAND_RAD] * 3)
+    return {**summary, "stable": bool(np.all(spread[axes] < limits[axes])),
+            "settle_band_mm": 1e3 * float(spread[:3].max()),
+            "settle_band_mrad": 1e3 * float(spread[3:].max()),
+            "predicted_stable": predicted_stable(sets)}

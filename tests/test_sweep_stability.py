@@ -1,0 +1,62 @@
+"""Stability studies: controller parameters map onto the analysis's robot, the settled-motion
+judgement, the analysis's prediction, and the agreement share of a study."""
+import numpy as np
+import pytest
+
+from cosim.sweep.report import agreement_share
+from cosim.sweep.stability import (POSE_SIGNALS, SETTLE_BAND_M, controller_overrides,
+                                   impedance_axes, predicted_stable, settled_spread)
+from models.params import load_robot
+
+MASS_X = "controller.controller.impedance.mass[1]"
+DAMPING_X = "controller.controller.impedance.damping[1]"
+
+
+def test_controller_parameters_become_robot_overrides():
+    nominal = load_robot()
+    sets = {DAMPING_X: "40", "controller.controller.impedance.damping[3]": "90",
+            "controller.controller.monitor.detect_time": "0.01", "bus.fault_seed": "3",
+            "controller.bus_ok": "true"}
+    overrides = controller_overrides(sets)
+    expected = list(nominal["controller.impedance.damping"])
+    expected[0], expected[2] = 40.0, 90.0
+    assert overrides == {"controller.impedance.damping": expected,
+                         "controller.monitor.detect_time": 0.01}
+    assert impedance_axes(sets) == [0, 2]
+    assert impedance_axes({"bus.fault_seed": "3"}) == list(range(6))
+
+
+def pose_results(x_m):
+    time_s = np.linspace(0.0, 1.0, x_m.size)
+    results = np.zeros(x_m.size, dtype=[("time", float)] + [(n, float) for n in POSE_SIGNALS])
+    results["time"] = time_s
+    results["plant.pose[1]"] = x_m
+    results["plant.pose[3]"] = 0.25
+    return results
+
+
+def test_settled_spread_tells_decay_from_growth():
+    t = np.linspace(0.0, 1.0, 501)
+    decaying = 0.01 * (1 - np.exp(-8 * t) * np.cos(40 * t))
+    growing = 0.001 * np.exp(3 * t) * np.sin(40 * t)
+    assert settled_spread(pose_results(decaying))[0] < SETTLE_BAND_M
+    assert settled_spread(pose_results(growing))[0] > SETTLE_BAND_M
+    assert np.all(settled_spread(pose_results(growing))[1:] == 0.0)
+    with pytest.raises(KeyError, match="plant.pose"):
+        settled_spread(pose_results(decaying)[["time", "plant.pose[1]"]])
+
+
+def test_more_damping_stabilises_a_light_impedance():
+    # desired mass below the robot's own task-space inertia along x: damping decides
+    assert not predicted_stable({MASS_X: "1.0", DAMPING_X: "20"})
+    assert predicted_stable({MASS_X: "1.0", DAMPING_X: "250"})
+
+
+def test_agreement_share_counts_successful_runs_only():
+    records = [{"status": "ok", "stable": True, "predicted": True},
+               {"status": "ok", "stable": False, "predicted": True},
+               {"status": "ok", "stable": False, "predicted": False},
+               {"status": "failed", "stable": None, "predicted": None}]
+    assert agreement_share(records, "stable", "predicted") == (2 / 3, 3)
+    share, count = agreement_share(records[3:], "stable", "predicted")
+    assert np.isnan(share) and count == 0
