@@ -1,0 +1,124 @@
+"""`rss6 bench plant`: cost of a 1 ms plant step through Rss6Plant.fmu and standalone.
+
+Both runs drive the same motion: the paper's circle (x = 0.025 sin 2t, y = 0.025 cos 2t
+about the home pose) as goal ticks from the controller core's IK, precomputed so that only
+the plant is timed. The FMU run is a master's traffic per step: set six goal registers,
+``fmi2DoStep``, read the 24 servo registers and the truth (pose, twist, joint and motor
+torques). The standalone run is the same Exudyn model in ONE ``SolveDynamic`` call with the
+servo update in its pre-step user function (``Rss6PlantSim.solve_standalone``).
+
+The FMU run also gives the inverse-dynamics mismatch at 2 rad/s that the plant tests only
+report: true shaft torque against the core's u (rotor inertia excluded, as at the shaft),
+and the current-derived motor torque against u with and without the rotor's inertia.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from controller.core import ControllerCore
+from models import mx64
+from models.params import load_robot
+from models.plant import Rss6PlantSim, rpy_rate_matrix
+from rss6.paths import FMU_BUILD_DIR
+
+STEP_S = 1e-3
+CIRCLE_RATE_RAD_S = 2.0
+FMU_PATH = FMU_BUILD_DIR / "Rss6Plant.fmu"
+
+
+def circle_pose(home_pose: np.ndarray, t: float) -> np.ndarray:
+    pose = home_pose.copy()
+    pose[0] += 0.025 * np.sin(CIRCLE_RATE_RAD_S * t)
+    pose[1] += 0.025 * np.cos(CIRCLE_RATE_RAD_S * t)
+    return pose
+
+
+def _rms_pct(measured: np.ndarray, expected: np.ndarray) -> float:
+    return float(100.0 * np.sqrt(np.mean((measured - expected) ** 2)) / np.abs(expected).max())
+
+
+def run_fmu(goal_ticks: np.ndarray) -> tuple[float, dict[str, np.ndarray]]:
+    """Wall time per step (s) and the recorded truth of the FMU run."""
+    description = read_model_description(FMU_PATH)
+    refs = {v.name: v.valueReference for v in description.modelVariables}
+    fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(FMU_PATH),
+                    modelIdentifier=description.coSimulation.modelIdentifier,
+                    instanceName="bench")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal([refs[f"start_pose[{k}]"] for k in range(1, 7)],
+                circle_pose(load_robot().home_pose, 0.0).tolist())
+    fmu.exitInitializationMode()
+    goal_refs = [refs[f"dxl_goal_position[{k}]"] for k in range(1, 7)]
+    register_refs = [refs[f"{base}[{k}]"] for base in (
+        "dxl_present_position", "dxl_present_speed", "dxl_present_load", "dxl_current")
+        for k in range(1, 7)]
+    truth = ("pose", "twist", "joint_torque", "motor_torque")
+    truth_refs = [refs[f"{base}[{k}]"] for base in truth for k in range(1, 7)]
+    recorded = np.empty((len(goal_ticks), len(truth_refs)))
+    start = time.perf_counter()
+    for k, goals in enumerate(goal_ticks):
+        fmu.setInteger(goal_refs, goals.tolist())
+        fmu.doStep(k * STEP_S, STEP_S)
+        fmu.getInteger(register_refs)
+        recorded[k] = fmu.getReal(truth_refs)
+    wall_s = (time.perf_counter() - start) / len(goal_ticks)
+    fmu.terminate()
+    fmu.freeInstance()
+    return wall_s, {name: recorded[:, 6 * i:6 * i + 6] for i, name in enumerate(truth)}
+
+
+def torque_mismatch(robot, truth: dict[str, np.ndarray]) -> dict[str, float]:
+    """RMS torque mismatches (% of the peak of u) along the recorded motion."""
+    poses = truth["pose"]
+    rates = np.array([np.concatenate([tw[:3], np.linalg.solve(rpy_rate_matrix(p[3:]), tw[3:])])
+                      for p, tw in zip(poses, truth["twist"])])
+    accelerations = np.gradient(rates, STEP_S, axis=0)
+    window = slice(len(poses) // 5, -1)
+    expected = {}
+    for rotor in (False, True):
+        core = ControllerCore(robot, include_rotor_inertia=rotor)
+        expected[rotor] = np.array([core.expected_torques(p, r, a)[0] for p, r, a in zip(
+            poses[window], rates[window], accelerations[window])])
+    return {
+        "shaft_vs_u_rms_pct": _rms_pct(truth["joint_torque"][window], expected[False]),
+        "current_vs_u_with_rotor_rms_pct": _rms_pct(truth["motor_torque"][window], expected[True]),
+        "current_vs_u_without_rotor_rms_pct": _rms_pct(truth["motor_torque"][window],
+                                                       expected[False]),
+    }
+
+
+def measure(args) -> dict:
+    """Figures: fmu_step_us, standalone_step_us, ratio, realtime_factor, torque mismatches."""
+    robot = load_robot()
+    core = ControllerCore(robot)
+    servo = mx64.ServoConstants.from_robot(robot)
+    steps = 500 if args.quick else 2000
+    goal_ticks = np.array([mx64.position_register(
+        core.ik(circle_pose(robot.home_pose, (k + 1) * STEP_S))[6::3], servo)
+        for k in range(steps)])
+    fmu_step_s, truth = run_fmu(goal_ticks)
+    plant = Rss6PlantSim(robot)
+    plant.setup(circle_pose(robot.home_pose, 0.0))
+    start = time.perf_counter()
+    plant.solve_standalone(goal_ticks, STEP_S)
+    standalone_step_s = (time.perf_counter() - start) / steps
+    same_motion = bool(np.allclose(plant.get("pose"), truth["pose"][-1], atol=1e-9))
+    ratio = fmu_step_s / standalone_step_s
+    realtime_factor = STEP_S / fmu_step_s
+    return {
+        "steps": steps,
+        "fmu_step_us": fmu_step_s * 1e6,
+        "standalone_step_us": standalone_step_s * 1e6,
+        "ratio": ratio,
+        "realtime_factor": realtime_factor,
+        "ratio_target_met": ratio <= 1.3,
+        "realtime_target_met": realtime_factor >= 2.0,
+        "same_final_pose": same_motion,
+        **{f"{key}_at_2rad_s": value for key, value in torque_mismatch(robot, truth).items()},
+    }
