@@ -62,6 +62,8 @@ class VariableGroup:
                 self.value_references[kind] = refs
                 start += len(refs)
 
+        self.fmi_arrays: dict[str, tuple] | None = None  # FmuSlave's ctypes arrays
+
     def __len__(self) -> int:
         return len(self.names)
 
@@ -205,7 +207,7 @@ class FmuSlave(Slave):
         self._extract = extract
         self._unzip_dir: str | None = None
         self._fmu = None
-        self._buffers: dict[int, dict[str, tuple]] = {}
+        self._failed = False
 
     def variables(self):
         return self._variables
@@ -230,33 +232,39 @@ class FmuSlave(Slave):
         self._fmu.exitInitializationMode()
 
     def do_step(self, t_s, dt_s):
-        self._fmu.fmi2DoStep(self._fmu.component, t_s, dt_s, 1)
+        try:
+            self._fmu.fmi2DoStep(self._fmu.component, t_s, dt_s, 1)
+        except Exception:
+            self._failed = True
+            raise
 
     def end(self):
         fmu, self._fmu = self._fmu, None
-        if fmu is not None:
-            for call in (fmu.terminate, fmu.freeInstance):
+        # An instance whose step failed is left allocated: pythonfmu 0.7.0 corrupts the heap
+        # when an instance is freed after its Python raised. The shared library stays loaded
+        # for the same reason (objects it created may outlive the instance).
+        if fmu is not None and not self._failed:
+            for call in (fmu.terminate, lambda: fmu.fmi2FreeInstance(fmu.component)):
                 try:
                     call()
-                except Exception:  # noqa: BLE001 - an FMU that already failed may refuse both
+                except Exception:  # noqa: BLE001 - an FMU in error may refuse both
                     pass
         if self._unzip_dir is not None:
             shutil.rmtree(self._unzip_dir, ignore_errors=True)
             self._unzip_dir = None
 
     # -- values -------------------------------------------------------------------------------
-    def _arrays(self, group: VariableGroup) -> dict[str, tuple]:
-        """ctypes value-reference and value arrays of `group`, built once per group."""
-        arrays = self._buffers.get(id(group))
+    @staticmethod
+    def _arrays(group: VariableGroup) -> dict[str, tuple]:
+        """ctypes value-reference and value arrays of `group`, built once and kept on it."""
+        arrays = group.fmi_arrays
         if arrays is None:
             arrays = {}
             for kind, refs in group.value_references.items():
-                if kind == "String":
-                    continue
-                arrays[kind] = ((ctypes.c_uint * len(refs))(*refs), len(refs),
-                                (_CTYPE[kind] * len(refs))())
-            self._buffers[id(group)] = arrays
-            group._keepalive = getattr(group, "_keepalive", ()) + (arrays,)
+                if kind != "String":
+                    arrays[kind] = ((ctypes.c_uint * len(refs))(*refs), len(refs),
+                                    (_CTYPE[kind] * len(refs))())
+            group.fmi_arrays = arrays
         return arrays
 
     def get(self, group):
