@@ -51,8 +51,10 @@ def bodies(robot, q):
         crank_com = (robot.base_points_B[leg]
                      + robot["inertia.crank.com_along"] * crank_frame[:, 0])
         # rod frame: U-joint outer frame, x along the rod
-        rod_frame = motor_frame @ Rotation.from_euler("YZ", [-(theta1 + theta2), theta3]).as_matrix()
-        rod_com = tip + robot["inertia.rod.com_along"] / robot["geometry.rod_length"] * (rod_end - tip)
+        rod_frame = motor_frame @ Rotation.from_euler(
+            "YZ", [-(theta1 + theta2), theta3]).as_matrix()
+        rod_com = tip + (robot["inertia.rod.com_along"] / robot["geometry.rod_length"]
+                         * (rod_end - tip))
         result.append((robot["inertia.crank.mass"], crank_com, crank_frame, crank_inertia))
         result.append((robot["inertia.rod.mass"], rod_com, rod_frame, rod_inertia))
     return result
@@ -75,9 +77,9 @@ def total_energy_rate(robot, core, q_grid):
         energy += 0.5 * rotor_inertia * crank_rates @ crank_rates
         for body in range(len(states[0])):
             mass, _, rotation, inertia = states[centre][body]
-            velocity = derivative(np.array([states[k][body][1] for k in range(*window.indices(17))]))
-            rotation_rate = derivative(np.array([states[k][body][2]
-                                                 for k in range(*window.indices(17))]))
+            samples = range(centre - 4, centre + 5)
+            velocity = derivative(np.array([states[k][body][1] for k in samples]))
+            rotation_rate = derivative(np.array([states[k][body][2] for k in samples]))
             spin = rotation_rate @ rotation.T
             omega_B = np.array([spin[2, 1], spin[0, 2], spin[1, 0]])
             omega_body = rotation.T @ omega_B

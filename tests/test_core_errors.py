@@ -49,7 +49,8 @@ def test_unreachable_pose_names_the_leg(robot, core):
 def test_joint_limit_names_the_joint(robot):
     q = ControllerCore(robot).ik(robot.home_pose)
     crank_high_deg = np.degrees(q[6]) - 1.0  # home's crank angle just outside the range
-    tight = ControllerCore(load_robot(overrides={"limits.crank_angle_deg": [-70.0, crank_high_deg]}))
+    tight = ControllerCore(load_robot(
+        overrides={"limits.crank_angle_deg": [-70.0, crank_high_deg]}))
     with pytest.raises(JointLimitViolation, match=r"leg 1 \(crank angle theta1\)"):
         tight.ik(robot.home_pose)
     with pytest.raises(JointLimitViolation):
@@ -76,8 +77,8 @@ def test_torsional_singularity_is_reported_with_its_condition(robot, core):
         core.expected_torques(pose, np.zeros(6), np.zeros(6))
     assert caught.value.cond > 1e6
     with pytest.raises(SingularConfiguration):
-        core.force_monitor(core.ik(pose, check_limits=False)[6::3], np.zeros(6), np.zeros(6), np.zeros(6),
-                           pose)
+        crank_angles = core.ik(pose, check_limits=False)[6::3]
+        core.force_monitor(crank_angles, np.zeros(6), np.zeros(6), np.zeros(6), pose)
 
 
 def test_stretched_leg_is_a_singular_leg_jacobian(robot, core):

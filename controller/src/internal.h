@@ -63,8 +63,9 @@ typedef struct rss6i_leg_motion {
 
 /* Joint frame of a leg from its angles. */
 void rss6i_leg_eval(const rss6_model *model, int leg, const double theta[3], rss6_leg_frame *out);
-void rss6i_leg_motion_eval(const rss6_model *model, const rss6_leg_frame *geom, const double thetad[3],
-                           const double thetadd[3], rss6i_leg_motion *out);
+void rss6i_leg_motion_eval(const rss6_model *model, const rss6_leg_frame *geom,
+                           const double thetad[3], const double thetadd[3],
+                           rss6i_leg_motion *out);
 
 int rss6i_all_finite(const double *values, int count);
 /* Common entry checks of the public functions: resets the failure record, then

@@ -56,8 +56,9 @@ void rss6i_leg_eval(const rss6_model *model, int leg, const double theta[3], rss
     leg_frame_from_trig(model, leg, out);
 }
 
-void rss6i_leg_motion_eval(const rss6_model *model, const rss6_leg_frame *geom, const double thetad[3],
-                           const double thetadd[3], rss6i_leg_motion *out)
+void rss6i_leg_motion_eval(const rss6_model *model, const rss6_leg_frame *geom,
+                           const double thetad[3], const double thetadd[3],
+                           rss6i_leg_motion *out)
 {
     double omega_elbow[3], tilt_rate[3], coriolis[3], crank_B[3], centripetal[3], tangential[3];
     v3_scale(thetad[0], geom->axis, out->omega_crank);
@@ -80,8 +81,8 @@ void rss6i_leg_motion_eval(const rss6_model *model, const rss6_leg_frame *geom, 
 
 /* Joint rates of one leg for a rod-end velocity v_B: solves J thetad = v_B with
  * J = [l1 n1 + l2 c3 n3, l2 c3 n3, l2 (c3 y_m - s3 u)], det J = l1 l2^2 c3^2 sin(theta2). */
-static void leg_solve(const rss6_model *model, int leg, const rss6_leg_frame *geom, const double v_B[3],
-                      double thetad[3])
+static void leg_solve(const rss6_model *model, int leg, const rss6_leg_frame *geom,
+                      const double v_B[3], double thetad[3])
 {
     double v_M[3];
     m3_apply_t(model->motor_frames_B[leg], v_B, v_M);

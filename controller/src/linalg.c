@@ -177,7 +177,8 @@ void rss6i_rate_matrix_dot_times_rate(const double y[6], const double yd[6], dou
     rss6i_rate_matrix(y, E);
     double roll_axis[3] = {E[0][0], E[1][0], E[2][0]};
     double pitch_axis[3] = {E[0][1], E[1][1], E[2][1]};
-    double frame_rate[3] = {yd[4] * pitch_axis[0], yd[4] * pitch_axis[1], yd[4] * pitch_axis[2] + yd[5]};
+    double frame_rate[3] = {yd[4] * pitch_axis[0], yd[4] * pitch_axis[1],
+                            yd[4] * pitch_axis[2] + yd[5]};
     double yaw_rate[3] = {0.0, 0.0, yd[5]};
     double roll_axis_dot[3], pitch_axis_dot[3];
     v3_cross(frame_rate, roll_axis, roll_axis_dot);

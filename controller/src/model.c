@@ -106,7 +106,8 @@ rss6_status rss6_model_check(const rss6_model *model)
              && ordered_limits(model->crank_angle_limits_rad)
              && ordered_limits(model->elbow_angle_limits_rad)
              && ordered_limits(model->rod_tilt_limits_rad)
-             && model->rod_tilt_limits_rad[0] > -RSS6_HALF_PI && model->rod_tilt_limits_rad[1] < RSS6_HALF_PI
+             && model->rod_tilt_limits_rad[0] > -RSS6_HALF_PI
+             && model->rod_tilt_limits_rad[1] < RSS6_HALF_PI
              && model->platform_joint_cone_rad > 0.0 && model->platform_joint_cone_rad <= RSS6_PI
              && model->singularity_cond_max >= 1.0 && model->characteristic_length_m > 0.0
              && model->platform_mass_kg > 0.0 && physical_inertia(model->platform_inertia_P_kgm2)

@@ -20,8 +20,9 @@ rss6_status rss6_ik(const rss6_model *model, rss6_data *data, const double y[6],
                     double q_out[24]);
 
 /* G = dgamma/dy (24x6, row-major) and g = dG/dt yd (24), analytic. Either output may be
- * NULL; yd may be NULL (taken as zero, so g = 0). Joint limits are not checked here; a leg whose 3x3 Jacobian is singular gives
- * RSS6_ERR_SINGULAR. Leaves q, qd (= G yd), G, g and the G_u factors in data. */
+ * NULL; yd may be NULL (taken as zero, so g = 0). Joint limits are not checked here; a leg
+ * whose 3x3 Jacobian is singular gives RSS6_ERR_SINGULAR. Leaves q, qd (= G yd), G, g and
+ * the G_u factors in data. */
 rss6_status rss6_loop_jacobian(const rss6_model *model, rss6_data *data, const double y[6],
                                const double yd[6], double G_out[144], double g_out[24]);
 
