@@ -8,11 +8,14 @@ the timed part is :func:`cosim.sweep.run_study` from submission to the last row 
 Figures: ``speedup_2_workers`` = wall time with one worker / wall time with two;
 ``overhead_fraction`` = (workers x wall time - summed run time) / summed run time with two
 workers, i.e. the share of worker time not spent inside runs (scheduling, transfer, journal,
-load imbalance); the same with one worker as ``overhead_fraction_1_worker``.
+load imbalance); the same with one worker as ``overhead_fraction_1_worker``. The machine's
+1-minute load average before and after is reported too: other processes on the cores take
+their share from the workers, and the speed-up with them.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 from pathlib import Path
 
@@ -45,7 +48,8 @@ def timed_study(n_workers: int, steps: int, out_dir: Path) -> tuple[float, float
 
 def measure(args: argparse.Namespace) -> dict:
     steps = STEPS_PER_RUN["quick" if args.quick else "full"]
-    figures: dict[str, float | int] = {"runs": RUNS}
+    figures: dict[str, float | int] = {"runs": RUNS, "cpu_count": os.cpu_count(),
+                                       "load_average_before": os.getloadavg()[0]}
     with tempfile.TemporaryDirectory(prefix="rss6-bench-sweep-") as scratch:
         for n_workers in (1, 2):
             wall_s, task_s = timed_study(n_workers, steps, Path(scratch) / f"w{n_workers}")
@@ -53,6 +57,7 @@ def measure(args: argparse.Namespace) -> dict:
             figures[f"wall_s_{label}"] = wall_s
             figures[f"run_s_mean_{label}"] = task_s / RUNS
             figures[f"overhead_fraction_{label}"] = (n_workers * wall_s - task_s) / task_s
+    figures["load_average_after"] = os.getloadavg()[0]
     figures["speedup_2_workers"] = figures["wall_s_1_worker"] / figures["wall_s_2_workers"]
     figures["overhead_fraction"] = figures["overhead_fraction_2_workers"]
     return figures
