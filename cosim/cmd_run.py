@@ -28,6 +28,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="set component.parameter (or scenario.stop_time_s)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--write-reference", type=float, default=None, metavar="INTERVAL_S",
+                        help="also write the results, decimated to INTERVAL_S, as the "
+                             "scenario's committed reference (scenarios/references/NAME.csv)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,4 +50,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"{key:<26} {value:.6g}" if isinstance(value, float) and not isinstance(value, bool)
                   else f"{key:<26} {value}")
     print(f"results, summary.json and plots in {out}/")
+    if args.write_reference is not None:
+        from cosim.paths import REFERENCE_DIR
+        from cosim.results import decimate, read_results, write_csv
+
+        reference = write_csv(decimate(read_results(out / "results.npy"), args.write_reference),
+                              REFERENCE_DIR / f"{path.stem}.csv")
+        print(f"reference written to {reference}")
     return 0 if summary.get("passed", True) else 2

@@ -17,6 +17,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "controller": ("cosim.bench_controller", "CascadeController.fmu doStep through fmpy vs Trivial.fmu (ratio, target <= 2)"),
     "sweep": ("cosim.bench_sweep", "sweep engine: 16-run study on 1 and 2 local Dask workers (speed-up, overhead)"),
     "plant": ("cosim.bench_plant", "Rss6Plant.fmu 1 ms step vs one standalone Exudyn SolveDynamic (ratio <= 1.3, >= 2x real time)"),
+    "cosim": ("cosim.bench_cosim", "master: track_circle real-time factor, overhead outside doStep, vs fmpy's SSP run"),
 }
 
 

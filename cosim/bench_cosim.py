@@ -1,0 +1,64 @@
+"""`rss6 bench cosim`: real-time factor and master overhead on track_circle, and our master
+against fmpy's own SSP simulation.
+
+Figures:
+
+- ``realtime_factor``: simulated / wall time of `track_circle` (10 s; 2 s with ``--quick``).
+- ``master_overhead_fraction``: share of that wall time outside the FMUs' doStep calls; it
+  splits into ``fmu_exchange_fraction`` (inside the FMUs' get/set calls) and
+  ``master_own_fraction`` (the master's own Python).
+- ``vs_fmpy_ssp_ratio``: our wall time / fmpy.ssp.simulate_ssp's for the default system's
+  `.ssd`, same FMUs, same step (1 ms) and scheme (Jacobi). fmpy's SSP run starts every
+  connector at zero; the real controller refuses the zero servo registers this feeds it at its
+  second step (``fmpy_ssp_real_system`` says how), so the comparison runs the default
+  system's wiring with stub components (cosim.stubs) in both masters.
+"""
+from __future__ import annotations
+
+import tempfile
+import time as wallclock
+from pathlib import Path
+
+from cosim.contracts import CONTRACTS
+from cosim.fmpy_ssp import simulate_like_fmpy, simulate_with_fmpy
+from cosim.paths import DEFAULT_SYSTEM, SCENARIO_DIR
+from cosim.runner import run_scenario
+from cosim.stubs import build_stub_fmu
+
+
+def measure(args) -> dict:
+    stop_s = 2.0 if args.quick else 10.0
+    summary = run_scenario(SCENARIO_DIR / "track_circle.toml",
+                           sets={"scenario.stop_time_s": str(stop_s)})
+    figures = {
+        "simulated_s": stop_s,
+        "realtime_factor": summary["realtime_factor"],
+        "master_overhead_fraction": summary["master_overhead_fraction"],
+        "fmu_exchange_fraction": summary["fmu_exchange_fraction"],
+        "master_own_fraction": summary["master_overhead_fraction"]
+        - summary["fmu_exchange_fraction"],
+        "wall_time_s": summary["wall_time_s"],
+    }
+    for name, seconds in summary["step_wall_time_s"].items():
+        figures[f"do_step_{name}_s"] = seconds
+    figures["realtime_factor_target_met"] = summary["realtime_factor"] >= 2.0
+    figures["master_overhead_target_met"] = summary["master_overhead_fraction"] <= 0.10
+
+    try:
+        simulate_with_fmpy(DEFAULT_SYSTEM, 0.01, 0.001)
+        figures["fmpy_ssp_real_system"] = "runs"
+    except Exception as error:  # noqa: BLE001 - reported, not raised: it is a figure
+        figures["fmpy_ssp_real_system"] = f"fails: {error}"
+
+    with tempfile.TemporaryDirectory(prefix="rss6-bench-") as folder:
+        stubs = {role: build_stub_fmu(role, Path(folder)) for role in CONTRACTS}
+        reference, fmpy_wall_s = simulate_with_fmpy(DEFAULT_SYSTEM, stop_s, 0.001, stubs)
+        names = [n for n in reference.dtype.names if n != "time"]
+        started = wallclock.perf_counter()
+        simulate_like_fmpy(DEFAULT_SYSTEM, stop_s, 0.001, names, stubs)
+        ours_wall_s = wallclock.perf_counter() - started
+    figures["stub_system_ours_wall_s"] = ours_wall_s
+    figures["stub_system_fmpy_ssp_wall_s"] = fmpy_wall_s
+    figures["vs_fmpy_ssp_ratio"] = ours_wall_s / fmpy_wall_s
+    figures["not_slower_than_fmpy_ssp"] = ours_wall_s <= fmpy_wall_s
+    return figures
