@@ -1,5 +1,6 @@
 """Dynamixel Protocol 1.0 codec (fmus/bus/dxl_protocol1.c): packets from the ROBOTIS e-manual,
-round trips of every instruction, resynchronisation, and a sanitizer-built fuzz run."""
+round trips of every instruction, resynchronisation, and sanitizer-built fuzz runs of the
+parser and of the host end against the simulated servos."""
 import ctypes
 import random
 import shutil
@@ -145,7 +146,7 @@ def decoded(stream):
 
 def test_ping_matches_manual():
     assert encode_ping(1) == bytes.fromhex("FFFF010201FB")
-    assert encode_status(1, 0, []) == bytes.fromhex("FFFF01020 0FC".replace(" ", ""))
+    assert encode_status(1, 0, []) == bytes.fromhex("FFFF010200FC")
 
 
 def test_read_and_status_match_manual():
@@ -283,17 +284,24 @@ def test_rejected_packet_is_rescanned():
     assert events == [("packet", 5, 0, bytes([1, 2]))]
 
 
-def test_fuzz_parser_under_sanitizers(tmp_path):
+@pytest.mark.parametrize("driver,sources", [
+    # the stream parser on random, mutated and garbage-laden streams
+    ("fuzz_parser", ["dxl_protocol1.c"]),
+    # the host end against the simulated servos under random configurations and faults:
+    # failed replies == injected faults, nothing delivered from a bad packet
+    ("fuzz_bus", ["dxl_protocol1.c", "bus_model.c", "bus_sim.c"]),
+])
+def test_fuzz_under_sanitizers(tmp_path, driver, sources):
     compiler = shutil.which("cc") or shutil.which("gcc")
-    binary = tmp_path / "fuzz_parser"
+    binary = tmp_path / driver
+    bus_dir = REPO_ROOT / "fmus/bus"
     subprocess.run([compiler, "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
                     "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
-                    f"-I{REPO_ROOT / 'fmus/bus'}", "-o", str(binary),
-                    str(REPO_ROOT / "fmus/bus/tools/fuzz_parser.c"),
-                    str(REPO_ROOT / "fmus/bus/dxl_protocol1.c")], check=True)
-    result = subprocess.run([str(binary), "20260", "1.5"], capture_output=True, text=True,
+                    f"-I{bus_dir}", "-o", str(binary), str(bus_dir / "tools" / f"{driver}.c"),
+                    *[str(bus_dir / source) for source in sources], "-lm"], check=True)
+    result = subprocess.run([str(binary), "20260", "1.0"], capture_output=True, text=True,
                             timeout=60)
     assert result.returncode == 0, result.stdout + result.stderr
-    assert result.stdout.startswith("ok")
-    iterations = int(result.stdout.split("iterations=")[1].split()[0])
-    assert iterations > 1000, result.stdout
+    assert result.stdout.startswith("ok"), result.stdout
+    figures = dict(item.split("=") for item in result.stdout.split()[1:])
+    assert int(figures.get("iterations", figures.get("cycles", 0))) > 1000, result.stdout
