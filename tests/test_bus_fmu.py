@@ -285,3 +285,16 @@ def test_bad_parameters_and_inputs_are_named():
         bus.step(PERIOD_S)
         assert bus.get("bus_ok")
     assert any("vr=" in message for _, message in log)
+
+
+def test_bench_bus_reports_its_figures():
+    import argparse
+
+    from cosim.bench_bus import measure
+
+    figures = measure(argparse.Namespace(quick=True, json=None))
+    for key in ("codec_packets_per_s", "dostep_us", "dostep_read_mode_us", "trivial_dostep_us"):
+        assert figures[key] > 0.0, key
+    n_bytes, _ = _cycle_bytes(ROBOT["bus.read_mode"])
+    assert figures["cycle_time_s"] == pytest.approx(n_bytes * 10 / ROBOT["bus.baud_rate_bps"])
+    assert figures["cycle_fits_period"] is True
