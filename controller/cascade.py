@@ -70,12 +70,12 @@ class _Impedance(ctypes.Structure):
 
 
 class _ImpedanceState(ctypes.Structure):
-    _fields_ = [("deviation", _D6), ("deviation_rate", _D6), ("deviation_acc", _D6)]
+    _fields_ = [("deviation", _D6), ("deviation_rate", _D6)]
 
 
 _MONITOR_CONFIG_FIELDS = ("force_on_N", "force_off_N", "moment_on_Nm", "moment_off_Nm",
                           "detect_s", "collision_window_s", "release_s", "resume_s",
-                          "period_s")
+                          "startup_s", "period_s")
 
 
 class _MonitorConfig(ctypes.Structure):
@@ -85,12 +85,13 @@ class _MonitorConfig(ctypes.Structure):
 class _Monitor(ctypes.Structure):
     _fields_ = [("config", _MonitorConfig), ("detect_ticks", ctypes.c_long),
                 ("window_ticks", ctypes.c_long), ("release_ticks", ctypes.c_long),
-                ("resume_ticks", ctypes.c_long)]
+                ("resume_ticks", ctypes.c_long), ("startup_ticks", ctypes.c_long)]
 
 
 class _MonitorState(ctypes.Structure):
     _fields_ = [("mode", ctypes.c_int), ("force_present", ctypes.c_int),
-                ("present_ticks", ctypes.c_long), ("absent_ticks", ctypes.c_long)]
+                ("present_ticks", ctypes.c_long), ("absent_ticks", ctypes.c_long),
+                ("elapsed_ticks", ctypes.c_long)]
 
 
 class _Config(ctypes.Structure):
@@ -365,7 +366,7 @@ class Monitor:
         values = [robot[prefix + key] for key in (
             "force_threshold_on", "force_threshold_off", "moment_threshold_on",
             "moment_threshold_off", "detect_time", "collision_window", "release_time",
-            "resume_time")] + [robot["bus.control_period_s"]]
+            "resume_time", "startup_time")] + [robot["bus.control_period_s"]]
         self._monitor = _Monitor()
         self._state = _MonitorState()
         message = ctypes.create_string_buffer(_MESSAGE_SIZE)

@@ -104,6 +104,7 @@ SCHEMA: dict[str, tuple[str, tuple[int, ...], Any, Any]] = {
     "controller.monitor.collision_window": ("float", (), 0.0, 10.0),
     "controller.monitor.release_time": ("float", (), 0.0, 10.0),
     "controller.monitor.resume_time": ("float", (), 0.0, 1e3),
+    "controller.monitor.startup_time": ("float", (), 0.0, 1e3),
     "controller.monitor.recovery_tolerance_position": ("float", (), 1e-9, 1.0),
     "controller.monitor.recovery_tolerance_angle": ("float", (), 1e-9, 1.0),
     "controller.trajectory.kind": ("str", (), ("hold", "circle", "heave", "p2p", "waypoints"), None),

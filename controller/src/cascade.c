@@ -55,6 +55,7 @@
     X(WINDOW, "controller.monitor.collision_window", 1, 0, "s", "A force still present this long after onset is an interaction") \
     X(RELEASE, "controller.monitor.release_time", 1, 0, "s", "Force absent this long while compliant starts recovery") \
     X(RESUME, "controller.monitor.resume_time", 1, 0, "s", "Force absent this long after a collision stop resumes tracking") \
+    X(STARTUP, "controller.monitor.startup_time", 1, 0, "s", "Forces are ignored this long after initialisation (servos loading up)") \
     X(TOL_POSITION, "controller.monitor.recovery_tolerance_position", 1, 0, "m", "Recovery ends when every position deviation is below this") \
     X(TOL_ANGLE, "controller.monitor.recovery_tolerance_angle", 1, 0, "rad", "Recovery ends when every angle deviation is below this") \
     X(LEAD, "controller.trajectory.lead_time", 1, 0, "s", "The command is the reference at t + lead_time (compensates servo and bus lag)") \
@@ -246,7 +247,8 @@ int rss6_cascade_configure(rss6_cascade_config *config, const double *s,
         .force_on_N = s[S_FORCE_ON], .force_off_N = s[S_FORCE_OFF],
         .moment_on_Nm = s[S_MOMENT_ON], .moment_off_Nm = s[S_MOMENT_OFF],
         .detect_s = s[S_DETECT], .collision_window_s = s[S_WINDOW],
-        .release_s = s[S_RELEASE], .resume_s = s[S_RESUME], .period_s = h};
+        .release_s = s[S_RELEASE], .resume_s = s[S_RESUME], .startup_s = s[S_STARTUP],
+        .period_s = h};
     if (rss6_monitor_init(&config->monitor, &monitor, message, size) != 0
         || rss6_impedance_init(&config->impedance, s + S_IMP_MASS, s + S_IMP_DAMPING,
                                s + S_IMP_STIFFNESS, h, message, size) != 0) {
@@ -377,8 +379,11 @@ static void wanted_pose(const rss6_cascade_config *config, rss6_cascade *cascade
                             mode == RSS6_MODE_COMPLIANT ? cascade->wrench : NO_WRENCH);
         for (int j = 0; j < 6; ++j) {
             pose[j] = cascade->hold_pose[j] + cascade->impedance.deviation[j];
-            cascade->model_acc[j] = cascade->impedance.deviation_acc[j];
         }
+        /* Not the impedance acceleration: u would then depend on last period's w_e, a loop
+         * of gain (model task inertia / M) that diverges for small M. With 0, the robot's
+         * own inertia adds to M (docs/controller.md). */
+        memset(cascade->model_acc, 0, sizeof cascade->model_acc);
     } else {
         memcpy(pose, cascade->hold_pose, sizeof cascade->hold_pose);
         memset(cascade->model_acc, 0, sizeof cascade->model_acc);

@@ -93,8 +93,5 @@ void rss6_impedance_step(const rss6_impedance *impedance, rss6_impedance_state *
                               + impedance->gamma[j][0] * wrench[j];
         state->deviation_rate[j] = impedance->phi[j][1][0] * e + impedance->phi[j][1][1] * ed
                                    + impedance->gamma[j][1] * wrench[j];
-        state->deviation_acc[j] = (wrench[j] - impedance->damping[j] * state->deviation_rate[j]
-                                   - impedance->stiffness[j] * state->deviation[j])
-                                  / impedance->mass[j];
     }
 }

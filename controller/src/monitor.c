@@ -15,9 +15,10 @@ int rss6_monitor_init(rss6_monitor *monitor, const rss6_monitor_config *c, char 
                       size_t size)
 {
     const char *problem = NULL;
-    const double durations[4] = {c->detect_s, c->collision_window_s, c->release_s, c->resume_s};
+    const double durations[5] = {c->detect_s, c->collision_window_s, c->release_s, c->resume_s,
+                                 c->startup_s};
     int durations_ok = 1;
-    for (int i = 0; i < 4; ++i) {
+    for (int i = 0; i < 5; ++i) {
         durations_ok = durations_ok && isfinite(durations[i]) && durations[i] >= 0.0;
     }
     if (!(c->period_s > 0.0) || !isfinite(c->period_s)) {
@@ -31,8 +32,8 @@ int rss6_monitor_init(rss6_monitor *monitor, const rss6_monitor_config *c, char 
     } else if (!(c->moment_on_Nm > c->moment_off_Nm)) {
         problem = "controller.monitor.moment_threshold_on: must exceed moment_threshold_off";
     } else if (!durations_ok) {
-        problem = "controller.monitor: detect_time, collision_window, release_time and "
-                  "resume_time must be finite and >= 0";
+        problem = "controller.monitor: detect_time, collision_window, release_time, "
+                  "resume_time and startup_time must be finite and >= 0";
     } else if (!(c->collision_window_s > c->detect_s)) {
         problem = "controller.monitor.collision_window: must exceed detect_time";
     }
@@ -45,6 +46,7 @@ int rss6_monitor_init(rss6_monitor *monitor, const rss6_monitor_config *c, char 
     monitor->window_ticks = duration_ticks(c->collision_window_s, c->period_s);
     monitor->release_ticks = duration_ticks(c->release_s, c->period_s);
     monitor->resume_ticks = duration_ticks(c->resume_s, c->period_s);
+    monitor->startup_ticks = duration_ticks(c->startup_s, c->period_s);
     if (monitor->detect_ticks < 1) {
         monitor->detect_ticks = 1;
     }
@@ -84,6 +86,10 @@ rss6_mode rss6_monitor_update(const rss6_monitor *monitor, rss6_monitor_state *s
                               const double wrench[6], int deviation_at_rest)
 {
     if (state->mode == RSS6_MODE_FAULT) {
+        return state->mode;
+    }
+    if (state->elapsed_ticks < monitor->startup_ticks) {
+        ++state->elapsed_ticks;
         return state->mode;
     }
     state->force_present = force_present(&monitor->config, state->force_present, wrench);

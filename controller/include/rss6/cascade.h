@@ -34,7 +34,7 @@ typedef struct rss6_setting_spec {
 } rss6_setting_spec;
 
 /* Length of the settings array (checked against the table at compile time). */
-#define RSS6_CASCADE_N_SETTINGS 104
+#define RSS6_CASCADE_N_SETTINGS 105
 
 /* The table, terminated by an entry with key NULL, and the array length. */
 const rss6_setting_spec *rss6_cascade_settings_table(void);
@@ -62,7 +62,7 @@ typedef struct rss6_cascade {
     rss6_monitor_state monitor;
     rss6_impedance_state impedance;
     long trajectory_ticks;          /* periods spent in TRACKING: trajectory time / period */
-    double hold_pose[6];            /* y_hold */
+    double hold_pose[6];            /* y_hold: the pose commanded before leaving TRACKING */
     double feasible_pose[6];        /* last pose that passed rss6_check_pose */
     double goal_rad[6];             /* last goal crank angles */
     double measured_pose[6];        /* last FK result, next FK's initial guess */

@@ -31,7 +31,6 @@ typedef struct rss6_impedance {
 typedef struct rss6_impedance_state {
     double deviation[6];       /* e = y - y_0 */
     double deviation_rate[6];  /* e' */
-    double deviation_acc[6];   /* e'' at the new state, under the last wrench */
 } rss6_impedance_state;
 
 /* Fill and discretise. 0 on success; 1 and a message naming the bad parameter otherwise,
@@ -41,7 +40,7 @@ int rss6_impedance_init(rss6_impedance *impedance, const double mass[6],
                         const double damping[6], const double stiffness[6], double period_s,
                         char *message, size_t size);
 
-/* e = e' = e'' = 0. */
+/* e = e' = 0. */
 void rss6_impedance_reset(rss6_impedance_state *state);
 
 /* Advance one period under the wrench w (held constant over the period). */

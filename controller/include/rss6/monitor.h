@@ -11,6 +11,8 @@
  *   RECOVERING     --present again--------------------------------> COMPLIANT
  *   RECOVERING     --deviation back at rest-----------------------> TRACKING
  *   any            --rss6_monitor_fault---------------------------> FAULT (latched)
+ * For startup_s after a reset no force is registered: the servos are still loading up
+ * (the currents start from 0, so the estimate first shows the robot's weight).
  * Durations are counted in whole control periods (rounded up).
  */
 #ifndef RSS6_MONITOR_H
@@ -33,13 +35,14 @@ typedef struct rss6_monitor_config {
     double collision_window_s;           /* onset to COMPLIANT if the force persists */
     double release_s;                    /* absent this long in COMPLIANT -> RECOVERING */
     double resume_s;                     /* absent this long after a collision -> TRACKING */
+    double startup_s;                    /* forces are ignored this long after a reset */
     double period_s;                     /* control period */
 } rss6_monitor_config;
 
 /* Durations in periods, derived once. */
 typedef struct rss6_monitor {
     rss6_monitor_config config;
-    long detect_ticks, window_ticks, release_ticks, resume_ticks;
+    long detect_ticks, window_ticks, release_ticks, resume_ticks, startup_ticks;
 } rss6_monitor;
 
 typedef struct rss6_monitor_state {
@@ -47,6 +50,7 @@ typedef struct rss6_monitor_state {
     int force_present;   /* hysteresis state */
     long present_ticks;  /* consecutive periods with the force present (from its onset) */
     long absent_ticks;   /* consecutive periods with the force absent */
+    long elapsed_ticks;  /* periods since the reset, counted up to startup_ticks */
 } rss6_monitor_state;
 
 /* 0 on success; 1 and a message naming the bad parameter otherwise (non-positive
