@@ -621,23 +621,22 @@ class Rss6PlantSim:
                 moment = moment - (moment @ axis) * axis
             force[body - 1] += self.inputs["ext_force"]
             torque[body - 1] += moment
-        contact_body, contact_point, contact_force = BODY_NONE, np.zeros(3), np.zeros(3)
+        contacts = []
         if self.obstacle.kind != "none":
             probes = self._points_B("probes")
             owners = self._point_sets["probes"][0]
             depth, normal = self.obstacle.penetration(probes)
-            deepest = int(np.argmax(depth))
-            if depth[deepest] > 0.0:
-                owner = owners[deepest]
+            for index in np.flatnonzero(depth > 0.0):
+                owner = owners[index]
                 velocity = self._com_velocity_B[owner] + np.cross(
-                    self._omega_B[owner], probes[deepest] - self._com_B[owner])
-                magnitude = self.obstacle.stiffness_N_per_m * depth[deepest] \
-                    - self.obstacle.damping_Ns_per_m * (velocity @ normal[deepest])
-                contact_body, contact_point = owner + 1, probes[deepest]
-                contact_force = max(magnitude, 0.0) * normal[deepest]
-                force[owner] += contact_force
-                torque[owner] += np.cross(contact_point - self._com_B[owner], contact_force)
-        self._contact = (contact_body, contact_point, contact_force)
+                    self._omega_B[owner], probes[index] - self._com_B[owner])
+                magnitude = self.obstacle.stiffness_N_per_m * depth[index] \
+                    - self.obstacle.damping_Ns_per_m * (velocity @ normal[index])
+                if magnitude > 0.0:
+                    contacts.append((owner + 1, probes[index], magnitude * normal[index]))
+                    force[owner] += contacts[-1][2]
+                    torque[owner] += np.cross(probes[index] - self._com_B[owner], contacts[-1][2])
+        self._contacts = contacts
         self._ext_point_B = point_B
         return force, torque
 
@@ -774,9 +773,10 @@ class Rss6PlantSim:
         out["dxl_present_speed"][:] = mx64.speed_register(self._crank_rate, self.servo)
         out["dxl_present_load"][:] = mx64.load_register(current, self.motor, self.servo)
         out["dxl_current"][:] = mx64.current_register(current, self.servo)
-        _, contact_point, contact_force = self._contact
-        out["contact_point"][:] = contact_point
-        out["contact_force"][:] = contact_force
+        out["contact_force"][:] = sum((f for _, _, f in self._contacts), np.zeros(3))
+        out["contact_point"][:] = np.zeros(3) if not self._contacts else np.average(
+            [p for _, p, _ in self._contacts], axis=0,
+            weights=[np.linalg.norm(f) for _, _, f in self._contacts])
         out["constraint_error"][0] = self._constraint_error()
         out["applied_wrench"][:3] = self.inputs["ext_force"]
         out["applied_wrench"][3:] = self.inputs["ext_torque"]
@@ -788,9 +788,7 @@ class Rss6PlantSim:
         body = int(self.inputs["ext_body"][0])
         if body != BODY_NONE and (self.inputs["ext_force"].any() or self.inputs["ext_torque"].any()):
             loads.append((body, self._ext_point_B, self.inputs["ext_force"], self.inputs["ext_torque"]))
-        contact_body, contact_point, contact_force = self._contact
-        if contact_body != BODY_NONE:
-            loads.append((contact_body, contact_point, contact_force, np.zeros(3)))
+        loads += [(body, point, force, np.zeros(3)) for body, point, force in self._contacts]
         if not loads:
             return np.zeros(6)
         g, _ = self.core.loop_jacobian(pose, np.zeros(6))
