@@ -91,6 +91,30 @@ def scenario_fmus(scenario: Path) -> dict[str, Path]:
     return component_sources(loaded, read_ssd(loaded.system))
 
 
+def fmu_variables(fmus: Mapping[str, Path]) -> dict[str, set[str]]:
+    """The variable names of each component's FMU (from its modelDescription.xml)."""
+    from fmpy import read_model_description
+
+    return {component: {v.name for v in read_model_description(str(path)).modelVariables}
+            for component, path in fmus.items()}
+
+
+def unknown_targets(targets: Mapping[str, str], variables: Mapping[str, set[str]]) -> list[str]:
+    """Problems with ``component.variable`` targets (``where -> target``) against the
+    components' variables; ``scenario.*`` targets are the master's own and always pass."""
+    problems = []
+    for where, target in targets.items():
+        component, _, variable = target.partition(".")
+        if component == "scenario":
+            continue
+        if component not in variables:
+            problems.append(f"{where}: '{target}': no component '{component}' "
+                            f"(components: {sorted(variables)})")
+        elif variable not in variables[component]:
+            problems.append(f"{where}: '{target}': {component} has no variable '{variable}'")
+    return problems
+
+
 def current_worker() -> Any:
     """The Dask worker running this task, or None outside a worker."""
     try:

@@ -9,11 +9,11 @@ from typing import IO, Any
 
 from models.params import load_robot
 
-from .design import design_runs, run_sets
+from .design import ROBOT_OVERRIDES_SET, design_runs, run_sets
 from .engine import (JOURNAL_NAME, STATUS_OK, Execution, FmuShipment, Progress,
-                     drop_partial_record, execute_in_process, execute_on_client, pending_runs,
-                     read_journal, scenario_fmus)
-from .study import SCENARIO_RUNNERS, Study, StudyError, resolve_runner
+                     drop_partial_record, execute_in_process, execute_on_client, fmu_variables,
+                     pending_runs, read_journal, scenario_fmus, unknown_targets)
+from .study import ROBOT_PREFIX, SCENARIO_RUNNERS, Study, StudyError, resolve_runner
 from .table import TABLE_NAME, write_table
 
 
@@ -43,6 +43,31 @@ class StudyResult:
         return [record for record in self.records if record["status"] != STATUS_OK]
 
 
+def check_scenario_targets(study: Study) -> dict[str, Path]:
+    """Check, before any run, that the study's scenario exists and that every target it sets
+    is a variable of the scenario's components; return the components' FMUs.
+
+    Raises
+    ------
+    StudyError
+        Naming the missing scenario, or each parameter whose target no component has.
+    """
+    where = study.source or study.name
+    if not study.scenario.is_file():
+        raise StudyError(f"{where}: study.scenario: no scenario file {study.scenario}")
+    fmus = scenario_fmus(study.scenario)
+    targets = {f"sets.{key}": key for key in study.sets or {}}
+    targets.update({f"parameters.{p.name}.set": target for p in study.parameters
+                    for target in p.targets if not target.startswith(ROBOT_PREFIX)})
+    if any(target.startswith(ROBOT_PREFIX) for p in study.parameters for target in p.targets):
+        targets["robot.* targets"] = ROBOT_OVERRIDES_SET
+    problems = unknown_targets(targets, fmu_variables(fmus))
+    if problems:
+        raise StudyError(f"{where}: targets the scenario {study.scenario.name} does not have:\n"
+                         + "\n".join(f"  - {problem}" for problem in problems))
+    return fmus
+
+
 def run_study(study: Study, out_dir: Path, client: Any = None,
               progress: IO[str] | None = None) -> StudyResult:
     """Run every run of a study that has no result yet and write the results table.
@@ -68,7 +93,8 @@ def run_study(study: Study, out_dir: Path, client: Any = None,
     Raises
     ------
     StudyError
-        If the study's runner co-simulates and the scenario file does not exist.
+        If the study's runner co-simulates and the scenario file does not exist or lacks a
+        target (:func:`check_scenario_targets`).
     cosim.ScenarioError
         If the scenario's FMUs cannot be found for shipping.
     """
@@ -83,12 +109,9 @@ def run_study(study: Study, out_dir: Path, client: Any = None,
     run_one = resolve_runner(study.runner, f"{study.name}: study.runner")
     execution = Execution(scenario=study.scenario, figures=study.figures, run_one=run_one)
     if study.runner in SCENARIO_RUNNERS:
-        if not study.scenario.is_file():
-            raise StudyError(f"{study.source or study.name}: study.scenario: no scenario "
-                             f"file {study.scenario}")
+        fmus = check_scenario_targets(study)
         if client is not None:
-            client.register_plugin(FmuShipment(scenario_fmus(study.scenario)),
-                                   name=FmuShipment.name)
+            client.register_plugin(FmuShipment(fmus), name=FmuShipment.name)
     records = (execute_in_process(execution, todo, sets) if client is None
                else execute_on_client(execution, todo, sets, client, study.name))
     shown = Progress(len(todo), study.name, progress) if progress is not None else None
