@@ -13,6 +13,7 @@ variable names of the FMU (``fmus/plant``), usable and testable without FMI.
 from __future__ import annotations
 
 import atexit
+import functools
 import math
 import re
 import threading
@@ -641,6 +642,9 @@ class Rss6PlantSim:
         return force, torque
 
     def _apply_loads(self) -> None:
+        if (self.inputs["ext_body"][0] == BODY_NONE and self.obstacle.kind == "none"
+                and not self._applied_force.any() and not self._applied_torque.any()):
+            return                     # nothing applied before, nothing to apply now
         force, torque = self._external_loads()
         for body in np.flatnonzero(np.any(force != self._applied_force, axis=1)):
             self._mbs.SetLoadParameter(self._forces[body], "loadVector", force[body].tolist())
@@ -803,11 +807,15 @@ class Rss6PlantSim:
 
     # ------------------------------------------------------------ get / set
 
-    def _lookup(self, name: str, table: dict) -> tuple[str, slice]:
+    @staticmethod
+    @functools.lru_cache(maxsize=None)
+    def _lookup(name: str, inputs_only: bool) -> tuple[str, slice]:
+        """(base name, slice) of an FMI variable name; raises PlantError for unknown names."""
+        table = INPUTS if inputs_only else {**INPUTS, **OUTPUTS}
         match = _INDEXED.match(name)
         base, index = (match.group(1), int(match.group(2))) if match else (name, None)
         if base not in table:
-            raise PlantError(f"{name}: no such plant variable")
+            raise PlantError(f"{name}: no such plant {'input' if inputs_only else 'variable'}")
         size = table[base][0]
         if index is None:
             return base, slice(0, size)
@@ -817,12 +825,10 @@ class Rss6PlantSim:
 
     def get(self, name: str) -> float | int | np.ndarray:
         """An output or input by FMI name: ``"pose[3]"`` (scalar) or ``"pose"`` (array)."""
-        match = _INDEXED.match(name)
-        base = match.group(1) if match else name
+        base, where = self._lookup(name, False)
         table, spec = (self.outputs, OUTPUTS) if base in OUTPUTS else (self.inputs, INPUTS)
-        base, where = self._lookup(name, spec)
         values = table[base][where]
-        if match or spec[base][0] == 1:
+        if "[" in name or spec[base][0] == 1:
             return values[0].item()
         return values.copy()
 
@@ -835,17 +841,17 @@ class Rss6PlantSim:
             Unknown name, wrong size, NaN or infinite value, goal ticks outside 0..4095 or
             not whole, ``ext_body`` outside 0..13.
         """
-        base, where = self._lookup(name, INPUTS)
-        values = np.atleast_1d(np.asarray(value, dtype=float))
-        if values.shape != (where.stop - where.start,):
-            raise PlantError(f"{name}: expected {where.stop - where.start} values, got {values.size}")
-        if not np.all(np.isfinite(values)):
+        base, where = self._lookup(name, True)
+        values = [float(v) for v in np.ravel(value)] if np.ndim(value) else [float(value)]
+        if len(values) != where.stop - where.start:
+            raise PlantError(f"{name}: expected {where.stop - where.start} values, got {len(values)}")
+        if not all(math.isfinite(v) for v in values):
             raise PlantError(f"{name}: must be finite, got {value!r}")
-        if INPUTS[base][1] and not np.all(values == np.round(values)):
+        if INPUTS[base][1] and not all(v.is_integer() for v in values):
             raise PlantError(f"{name}: must be whole numbers, got {value!r}")
-        if base == "dxl_goal_position" and np.any((values < 0) | (values > mx64.REGISTER_MAX)):
+        if base == "dxl_goal_position" and not all(0 <= v <= mx64.REGISTER_MAX for v in values):
             raise PlantError(f"{name}: goal position register must be in 0..4095, got {value!r}")
-        if base == "ext_body" and np.any((values < BODY_NONE) | (values >= BODY_FIRST_ROD + N_LEGS)):
+        if base == "ext_body" and not all(BODY_NONE <= v < BODY_FIRST_ROD + N_LEGS for v in values):
             raise PlantError(f"{name}: body index must be 0 (none), 1 (platform), 2..7 (cranks) "
                              f"or 8..13 (rods), got {value!r}")
         self.inputs[base][where] = values
