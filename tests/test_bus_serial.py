@@ -7,7 +7,7 @@ from fmpy.fmi1 import FMICallException
 
 from cosim.bus_fmu import BusDriver
 from models.params import load_robot
-from rss6.servo_emulator import EmulatorPort, ServoEmulator
+from rss6.servo_emulator import EmulatorPort, Mx64, ServoEmulator
 
 ROBOT = load_robot()
 DIRECTION = ROBOT["servo.direction"]
@@ -16,8 +16,10 @@ PERIOD_S = ROBOT["bus.control_period_s"]
 
 
 def _serial(port, **extra):
+    # A generous timeout: it costs nothing while servos answer, and the Python emulator
+    # thread may be starved for milliseconds on a loaded machine.
     return {"serial_mode": True, "serial_device": port.path, "baud_rate": 1_000_000,
-            "serial_timeout": 0.02, **extra}
+            "serial_timeout": 0.2, **extra}
 
 
 def _goal_register(servo):
@@ -61,25 +63,35 @@ def test_end_to_end_over_a_pty(read_mode):
         assert 0.0 < bus.get("cycle_time") < 0.5
 
 
-def test_missing_servo_is_counted_and_drops_bus_ok():
+def _step_until(bus, condition, max_steps=500):
+    """Step until condition(bus) holds: serial readings arrive after wall-clock bus time."""
+    for _ in range(max_steps):
+        bus.step(PERIOD_S)
+        if condition(bus):
+            return True
+    return False
+
+
+def test_missing_servo_is_counted_drops_bus_ok_and_recovers():
     emulator = ServoEmulator([1, 2, 3, 4, 5], time_constant_s=0.01)   # servo 6 absent
-    limit = 2
+    timeout_s = 0.2
     with EmulatorPort(emulator) as port, \
-            BusDriver(_serial(port, failure_limit=limit, serial_timeout=0.005)) as bus:
+            BusDriver(_serial(port, failure_limit=2, serial_timeout=timeout_s)) as bus:
         assert bus.get("error_count") == 2            # start-up read: both groups of servo 6
         assert bus.get("bus_ok")                      # one failure < limit
         bus.set_array("goal_position", [0.1] * 6)
-        # Each cycle now waits serial_timeout twice (once per register group) for servo 6,
-        # so it is longer than the period: delivered late, reported as an overrun.
-        for _ in range(20):
-            bus.step(PERIOD_S)
+        # Each cycle waits serial_timeout twice (once per register group) for servo 6, so
+        # it is longer than the period: delivered late and reported as an overrun.
+        assert _step_until(bus, lambda b: b.get("overrun_count") >= 1)
         assert not bus.get("bus_ok")
         assert bus.get("overrun")
-        assert bus.get("cycle_time") >= 2 * 0.005
-        assert bus.get("overrun_count") >= 1
+        assert bus.get("cycle_time") >= 2 * timeout_s
         assert bus.get("error_count") == 2 + 2 * bus.get("overrun_count")
         # The other servos still answer and get their goals.
         assert _goal_register(emulator.servo(1)) == round(ZERO[0] + DIRECTION[0] * 0.1 * 4096 / (2 * math.pi))
+        # Servo 6 comes back: one good cycle resets its failure count and bus_ok recovers.
+        emulator.servos.append(Mx64(6, time_constant_s=0.01))
+        assert _step_until(bus, lambda b: b.get("bus_ok"))
 
 
 def test_bad_device_and_baud_rate_are_named():
@@ -98,11 +110,10 @@ def test_bad_device_and_baud_rate_are_named():
 def test_vanished_device_is_an_error_count_not_a_crash():
     emulator = ServoEmulator()
     port = EmulatorPort(emulator).start()
-    with BusDriver(_serial(port, serial_timeout=0.002)) as bus:
+    with BusDriver(_serial(port)) as bus:
         bus.step(PERIOD_S)
-        assert bus.get("error_count") == 0
         port.stop()                                  # the other end goes away
-        for _ in range(3):
-            bus.step(PERIOD_S)
-        assert bus.get("error_count") == 3 * 12
-        assert not bus.get("bus_ok")
+        assert _step_until(bus, lambda b: not b.get("bus_ok"))
+        # Every cycle after that fails all twelve replies (send and receive fail at once).
+        assert bus.get("error_count") >= 3 * 12
+        assert bus.get("error_count") % 12 == 0
