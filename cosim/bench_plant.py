@@ -13,6 +13,7 @@ and the current-derived motor torque against u with and without the rotor's iner
 """
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -41,8 +42,8 @@ def _rms_pct(measured: np.ndarray, expected: np.ndarray) -> float:
     return float(100.0 * np.sqrt(np.mean((measured - expected) ** 2)) / np.abs(expected).max())
 
 
-def run_fmu(goal_ticks: np.ndarray) -> tuple[float, dict[str, np.ndarray]]:
-    """Wall time per step (s) and the recorded truth of the FMU run."""
+def run_fmu(goal_ticks: np.ndarray) -> tuple[float, float, dict[str, np.ndarray]]:
+    """Wall and CPU time per step (s) and the recorded truth of the FMU run."""
     description = read_model_description(FMU_PATH)
     refs = {v.name: v.valueReference for v in description.modelVariables}
     fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(FMU_PATH),
@@ -61,16 +62,17 @@ def run_fmu(goal_ticks: np.ndarray) -> tuple[float, dict[str, np.ndarray]]:
     truth = ("pose", "twist", "joint_torque", "motor_torque")
     truth_refs = [refs[f"{base}[{k}]"] for base in truth for k in range(1, 7)]
     recorded = np.empty((len(goal_ticks), len(truth_refs)))
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     for k, goals in enumerate(goal_ticks):
         fmu.setInteger(goal_refs, goals.tolist())
         fmu.doStep(k * STEP_S, STEP_S)
         fmu.getInteger(register_refs)
         recorded[k] = fmu.getReal(truth_refs)
     wall_s = (time.perf_counter() - start) / len(goal_ticks)
+    cpu_s = (time.process_time() - start_cpu) / len(goal_ticks)
     fmu.terminate()
     fmu.freeInstance()
-    return wall_s, {name: recorded[:, 6 * i:6 * i + 6] for i, name in enumerate(truth)}
+    return wall_s, cpu_s, {name: recorded[:, 6 * i:6 * i + 6] for i, name in enumerate(truth)}
 
 
 def torque_mismatch(robot, truth: dict[str, np.ndarray]) -> dict[str, float]:
@@ -94,7 +96,12 @@ def torque_mismatch(robot, truth: dict[str, np.ndarray]) -> dict[str, float]:
 
 
 def measure(args) -> dict:
-    """Figures: fmu_step_us, standalone_step_us, ratio, realtime_factor, torque mismatches."""
+    """Figures: wall and CPU time per step both ways, ratio, real-time factor, ID mismatch.
+
+    ``ratio`` and ``realtime_factor`` are wall-clock figures; on a machine shared with
+    other jobs the CPU figures and ``load_average_1min`` say how much of the wall time was
+    this benchmark's.
+    """
     robot = load_robot()
     core = ControllerCore(robot)
     servo = mx64.ServoConstants.from_robot(robot)
@@ -102,12 +109,13 @@ def measure(args) -> dict:
     goal_ticks = np.array([mx64.position_register(
         core.ik(circle_pose(robot.home_pose, (k + 1) * STEP_S))[6::3], servo)
         for k in range(steps)])
-    fmu_step_s, truth = run_fmu(goal_ticks)
+    fmu_step_s, fmu_cpu_s, truth = run_fmu(goal_ticks)
     plant = Rss6PlantSim(robot)
     plant.setup(circle_pose(robot.home_pose, 0.0))
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     plant.solve_standalone(goal_ticks, STEP_S)
     standalone_step_s = (time.perf_counter() - start) / steps
+    standalone_cpu_s = (time.process_time() - start_cpu) / steps
     same_motion = bool(np.allclose(plant.get("pose"), truth["pose"][-1], atol=1e-9))
     ratio = fmu_step_s / standalone_step_s
     realtime_factor = STEP_S / fmu_step_s
@@ -119,6 +127,11 @@ def measure(args) -> dict:
         "realtime_factor": realtime_factor,
         "ratio_target_met": ratio <= 1.3,
         "realtime_target_met": realtime_factor >= 2.0,
+        # CPU time of this process (all threads): the same figures less the other load
+        "fmu_step_cpu_us": fmu_cpu_s * 1e6,
+        "standalone_step_cpu_us": standalone_cpu_s * 1e6,
+        "cpu_ratio": fmu_cpu_s / standalone_cpu_s,
+        "load_average_1min": os.getloadavg()[0],
         "same_final_pose": same_motion,
         **{f"{key}_at_2rad_s": value for key, value in torque_mismatch(robot, truth).items()},
     }

@@ -208,7 +208,7 @@ def _signed_register(servo_sense_value: np.ndarray, unit: float) -> np.ndarray:
     """Magnitude in LSB (≤ 1023) plus bit 10 for the negative servo sense."""
     value = np.asarray(servo_sense_value, dtype=float)
     magnitude = np.minimum(np.rint(np.abs(value) / unit), MAGNITUDE_MAX).astype(np.int64)
-    return np.where((value < 0.0) & (magnitude > 0), magnitude + DIRECTION_BIT, magnitude)
+    return magnitude + DIRECTION_BIT * ((value < 0.0) & (magnitude > 0))
 
 
 def _signed_value(register: np.ndarray, unit: float) -> np.ndarray:

@@ -112,6 +112,12 @@ def rpy_rate_matrix(rpy: np.ndarray) -> np.ndarray:
     return np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for two 3-vectors (``np.cross`` costs several times more on single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _rotation_from_ep(ep: np.ndarray) -> np.ndarray:
     """Rotation matrices (n, 3, 3) from Euler parameters (n, 4), normalised."""
     p0, p1, p2, p3 = (ep / np.sqrt((ep * ep).sum(axis=1))[:, None]).T
@@ -217,7 +223,7 @@ def projected_wrench(robot: RobotParams, pose: np.ndarray, g_u: np.ndarray, body
     rotation_e = rpy_rate_matrix(pose[3:6])
 
     def at_platform(point: np.ndarray, force: np.ndarray, torque: np.ndarray) -> np.ndarray:
-        moment = np.cross(point - pose[:3], force) + torque
+        moment = cross3(point - pose[:3], force) + torque
         return np.concatenate([force, rotation_e.T @ moment])
 
     if body == BODY_PLATFORM:
@@ -226,15 +232,15 @@ def projected_wrench(robot: RobotParams, pose: np.ndarray, g_u: np.ndarray, body
     axis = -robot.motor_frames_B[leg][:, 1]
     base = robot.base_points_B[leg]
     if body < BODY_FIRST_ROD:
-        crank_power = np.cross(axis, point_B - base) @ force_B + axis @ torque_B
+        crank_power = cross3(axis, point_B - base) @ force_B + axis @ torque_B
         return g_u[leg] * crank_power
     tip = crank_tips_B[leg]
     anchor = pose[:3] + rotation_rpy(*pose[3:6]) @ robot.platform_anchors_P[leg]
     rod = anchor - tip
     length = np.linalg.norm(rod)
     # ω_perp = d × (v_A − v_C) / l, so ω_perp·X = (v_A − v_C)·(X × d)/l.
-    share = np.cross(np.cross(point_B - tip, force_B) + torque_B, rod / length) / length
-    crank_power = np.cross(axis, tip - base) @ (force_B - share)
+    share = cross3(cross3(point_B - tip, force_B) + torque_B, rod / length) / length
+    crank_power = cross3(axis, tip - base) @ (force_B - share)
     return g_u[leg] * crank_power + at_platform(anchor, share, np.zeros(3))
 
 
@@ -536,6 +542,7 @@ class Rss6PlantSim:
         coords = self._reference + np.asarray(data.GetODE2Coordinates())[columns]
         rates = np.asarray(data.GetODE2Coordinates_t())[columns]
         ep = coords[:, 3:]
+        self._ep = ep
         self._com_B = coords[:, :3]
         self._rot_B = _rotation_from_ep(ep)
         self._com_velocity_B = rates[:, :3]
@@ -549,11 +556,9 @@ class Rss6PlantSim:
 
     def _crank_acceleration(self) -> np.ndarray:
         """Crank angular accelerations (rad/s², about −y_m) at the present state."""
-        columns = self._state_columns[1:1 + N_LEGS]
-        coords = self._reference[1:1 + N_LEGS] + np.asarray(
-            self._mbs.systemData.GetODE2Coordinates())[columns]
-        accelerations = np.asarray(self._mbs.systemData.GetODE2Coordinates_tt())[columns]
-        alpha = _angular_from_ep(coords[:, 3:], accelerations[:, 3:])
+        columns = self._state_columns[1:1 + N_LEGS, 3:]
+        accelerations = self._mbs.systemData.GetODE2Coordinates_tt()[columns]
+        alpha = _angular_from_ep(self._ep[1:1 + N_LEGS], accelerations)
         return -(alpha * self.robot.motor_frames_B[:, :, 1]).sum(axis=1)
 
     def body_point_B(self, body_index: int, point_local: np.ndarray) -> np.ndarray:
@@ -615,7 +620,7 @@ class Rss6PlantSim:
         point_B = np.zeros(3)
         if body != BODY_NONE:
             point_B = self.body_point_B(body - 1, self.inputs["ext_point"])
-            moment = self.inputs["ext_torque"] + np.cross(
+            moment = self.inputs["ext_torque"] + cross3(
                 point_B - self._com_B[body - 1], self.inputs["ext_force"])
             if body >= BODY_FIRST_ROD:   # the rod's spin is idle: drop the axial moment
                 axis = self._rot_B[body - 1][:, 0]
@@ -629,14 +634,14 @@ class Rss6PlantSim:
             depth, normal = self.obstacle.penetration(probes)
             for index in np.flatnonzero(depth > 0.0):
                 owner = owners[index]
-                velocity = self._com_velocity_B[owner] + np.cross(
+                velocity = self._com_velocity_B[owner] + cross3(
                     self._omega_B[owner], probes[index] - self._com_B[owner])
                 magnitude = self.obstacle.stiffness_N_per_m * depth[index] \
                     - self.obstacle.damping_Ns_per_m * (velocity @ normal[index])
                 if magnitude > 0.0:
                     contacts.append((owner + 1, probes[index], magnitude * normal[index]))
                     force[owner] += contacts[-1][2]
-                    torque[owner] += np.cross(probes[index] - self._com_B[owner], contacts[-1][2])
+                    torque[owner] += cross3(probes[index] - self._com_B[owner], contacts[-1][2])
         self._contacts = contacts
         self._ext_point_B = point_B
         return force, torque
@@ -758,7 +763,7 @@ class Rss6PlantSim:
     def _update_outputs(self) -> None:
         out = self.outputs
         pose = self._platform_pose()
-        origin_velocity = self._com_velocity_B[0] + np.cross(
+        origin_velocity = self._com_velocity_B[0] + cross3(
             self._omega_B[0], self._rot_B[0] @ -self._com_local[0])
         out["pose"][:] = pose
         out["twist"][:] = np.concatenate([origin_velocity, self._omega_B[0]])
