@@ -1,5 +1,8 @@
 """Predicted against simulated step responses: overshoot within 5 points, settling within 15 %.
 
+The impedance part runs the co-simulation master on ``impedance_step.toml`` (a step force
+along x at the platform centre) and compares with the impedance loop model.
+
 The servo part steps one servo's goal position on the plant's own stepping interface
 (``models.plant.Rss6PlantSim``, no FMI) at the home pose and compares with
 ``servo_closed_loop`` at that leg's load inertia. Settling is measured to a 5 % band: on a
@@ -9,11 +12,14 @@ the Coulomb friction's dead band (about 0.7 tick), which the linear model leaves
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import control as ct
 import numpy as np
 
 from cosim.analysis import AnalysisError
+from cosim.analysis.impedance_loop import (axis_impedances, bus_delays,
+                                           simulate_impedance_response)
 from cosim.analysis.inertia import actuator_inertia_kgm2
 from cosim.analysis.servo_loop import servo_closed_loop
 from controller.core import ControllerCore
@@ -122,3 +128,47 @@ def servo_step_agreement(robot: RobotParams, leg: int = 0, step_ticks: int = 100
     predicted = ct.step_response(closed, np.concatenate([[0.0], time_s])).outputs[1:] \
         * step_ticks
     return compare_steps(time_s, np.asarray(predicted).ravel(), simulated, float(step_ticks))
+
+
+IMPEDANCE_SCENARIO = Path(__file__).with_name("impedance_step.toml")
+COMPLIANT_MODE = 2     # controller `mode` output (docs/controller.md)
+
+
+def impedance_step_agreement(robot: RobotParams, out_dir: Path | None = None,
+                             stop_time_s: float | None = None) -> StepComparison:
+    """Co-simulated against predicted response of the platform to a step force along x.
+
+    Runs ``impedance_step.toml`` through the master (controller, bus and plant FMUs; the
+    plant without Coulomb friction, which the linear model leaves out) and predicts the same
+    run with :func:`simulate_impedance_response`, engaging the impedance layer where the
+    co-simulated controller entered COMPLIANT (the force monitor's detection is not part of
+    the linear model). Both responses start at the force step.
+    """
+    from cosim.runner import run_scenario        # the master loads FMUs: only here
+    from cosim.scenario import load_scenario
+
+    scenario = load_scenario(IMPEDANCE_SCENARIO)
+    signal = next(s for s in scenario.signals if s["target"] == "plant.ext_force[1]")
+    force_N, onset_s = float(signal["after"]), float(signal["at_s"])
+    sets = {} if stop_time_s is None else {"scenario.stop_time_s": str(stop_time_s)}
+    run_scenario(IMPEDANCE_SCENARIO, out_dir, sets=sets)
+    results = np.load(Path(out_dir) / "results.npy")
+    time_s = results["time"]
+    onset = int(np.argmax(time_s >= onset_s - 1e-9))
+    compliant = np.nonzero(results["controller.mode"] == COMPLIANT_MODE)[0]
+    if compliant.size == 0:
+        raise AnalysisError("impedance_step_agreement: the controller never became COMPLIANT")
+    period_s = float(robot["bus.control_period_s"])
+    if abs((time_s[1] - time_s[0]) - period_s) > 1e-9:
+        raise AnalysisError("impedance_step_agreement: the scenario must record every "
+                            f"control period ({period_s} s)")
+    motor, servo = MotorConstants.from_robot(robot), ServoConstants.from_robot(robot)
+    delays = bus_delays(robot)
+    axis = axis_impedances(robot, robot.home_pose)[0]
+    force = np.full(len(time_s) - onset, force_N)
+    predicted = simulate_impedance_response(motor, servo, axis, delays.command_s,
+                                            delays.measurement_periods, period_s, force,
+                                            int(compliant[0]) - onset)
+    simulated = results["plant.pose[1]"][onset:] - results["plant.pose[1]"][onset - 1]
+    return compare_steps(time_s[onset:] - time_s[onset], predicted, simulated,
+                         force_N / axis.stiffness)

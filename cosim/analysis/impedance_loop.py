@@ -28,6 +28,7 @@ front, lifted to the controller period (input held over h, outputs sampled every
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -35,29 +36,56 @@ import control as ct
 import numpy as np
 
 from cosim.analysis import AnalysisError
-from cosim.analysis.margins import is_stable, with_delay
+from cosim.analysis.margins import is_stable, loop_margins, with_delay
 from models.mx64 import MotorConstants, ServoConstants
 from cosim.analysis.inertia import task_axis_inertias
 from models.params import RobotParams
 from cosim.analysis.servo_loop import servo_closed_loop_with_acceleration
 
-# Bus packets (reference/dynamixel-mx64.md): SYNC_WRITE of a 2-byte goal position to 6
-# servos, one BULK_READ of 6 entries, one status packet per servo. The read spans the control
-# table from present position (36) to current (68, 2 bytes).
-SYNC_WRITE_BYTES = 8 + 6 * 3
-BULK_READ_BYTES = 4 + 3 * 6 + 3
-STATUS_OVERHEAD_BYTES = 6
-READ_SPAN_BYTES = 69 - 36 + 1
-BITS_PER_BYTE = 10            # 8N1
+def measured_bus_cycle_s(robot: RobotParams) -> float:
+    """The bus cycle (goal write, reads) that DynamixelBus.fmu reports for ``[bus]``, s."""
+    from cosim.bus_fmu import BusDriver          # loads the FMU: only here
+
+    parameters = {"baud_rate": int(robot["bus.baud_rate_bps"]),
+                  "return_delay": float(robot["bus.return_delay_s"]),
+                  "read_mode": str(robot["bus.read_mode"]),
+                  "control_period": float(robot["bus.control_period_s"])}
+    with BusDriver(parameters) as bus:
+        bus.step(float(robot["bus.control_period_s"]))
+        return float(bus.get("cycle_time"))
 
 
-def bus_cycle_time_s(robot: RobotParams) -> float:
-    """One bus cycle (goal write, bulk read, six status replies) from ``[bus]``, s."""
-    n_servos = len(robot["servo.ids"])
-    n_bytes = SYNC_WRITE_BYTES + BULK_READ_BYTES + n_servos * (STATUS_OVERHEAD_BYTES
-                                                                + READ_SPAN_BYTES)
-    return (n_bytes * BITS_PER_BYTE / robot["bus.baud_rate_bps"]
-            + n_servos * robot["bus.return_delay_s"])
+@dataclass(frozen=True)
+class BusDelays:
+    """How late the controller's commands and measurements are, as the co-simulation runs.
+
+    The bus publishes at communication points (docs/bus.md): goals written in cycle k reach
+    ``dxl_goal_position`` at the end of the first bus step that ends after the SYNC_WRITE,
+    readings taken at the cycle's start reach the controller at the end of the first step
+    after the cycle time. With the bus stepping at the control period both are one period.
+
+    Attributes
+    ----------
+    command_s : float
+        Controller output to servo goal.
+    measurement_periods : int
+        Whole control periods between the servo state and the controller's use of it.
+    cycle_s : float
+        The bus FMU's ``cycle_time``.
+    """
+
+    command_s: float
+    measurement_periods: int
+    cycle_s: float
+
+
+def bus_delays(robot: RobotParams) -> BusDelays:
+    """The delays of :class:`BusDelays` for a bus stepping at ``bus.control_period_s``."""
+    period_s = float(robot["bus.control_period_s"])
+    cycle_s = measured_bus_cycle_s(robot)
+    return BusDelays(command_s=period_s,
+                     measurement_periods=max(1, math.ceil(cycle_s / period_s - 1e-9)),
+                     cycle_s=cycle_s)
 
 
 @dataclass(frozen=True)
@@ -73,8 +101,8 @@ class AxisImpedance:
     servo_load_inertia_kgm2 : float
         Load inertia one motor sees when the platform moves along the axis (rotor excluded).
     joint_per_axis : float
-        ``g = ‖G_u e_j‖``, rad of crank motion per unit of axis motion: a force F along the
-        axis loads each equivalent servo with F/g, and the servo's angle q is ``g y``.
+        g, the equivalent servo's angle per unit of axis motion for a force along the axis:
+        a force F loads it with F/g and its angle q is ``g y`` (``task_axis_inertias``).
     """
 
     mass: float
@@ -147,32 +175,44 @@ def impedance_filter(axis: AxisImpedance, period_s: float) -> ct.StateSpace:
     return ct.ss(phi, gamma, after @ phi, after @ gamma + feedthrough, period_s)
 
 
+def _periods_late(count: int, period_s: float) -> ct.StateSpace:
+    return ct.ss(ct.tf([1.0], [1.0] + [0.0] * count, period_s))
+
+
 def estimator_loop(motor: MotorConstants, servo: ServoConstants, axis: AxisImpedance,
-                   delay_s: float, period_s: float) -> ct.LTI:
-    """Loop transfer ``L = −m (z^{-1} A − P_ac C)`` of the wrench estimate (``w ∝ 1/(1 + L)``)."""
-    servo_path = servo_as_seen_by_axis(motor, servo, axis, delay_s, period_s)
+                   command_delay_s: float, measurement_periods: int,
+                   period_s: float) -> ct.LTI:
+    """Loop transfer ``L = −m (z^{-1} A − z^{-d} P_ac C)`` of the wrench estimate.
+
+    d is ``measurement_periods``; the estimate is ``w = z^{-d} (1 − m P_aF) F / (1 + L)``.
+    """
+    servo_path = servo_as_seen_by_axis(motor, servo, axis, command_delay_s, period_s)
     layer = impedance_filter(axis, period_s)
-    one_period_late = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]], period_s)
-    return -axis.task_inertia * (one_period_late * layer[1, 0] - servo_path[1, 0] * layer[0, 0])
+    return -axis.task_inertia * (_periods_late(1, period_s) * layer[1, 0]
+                                 - _periods_late(measurement_periods, period_s)
+                                 * servo_path[1, 0] * layer[0, 0])
 
 
 def impedance_closed_loop(motor: MotorConstants, servo: ServoConstants, axis: AxisImpedance,
-                          delay_s: float, period_s: float) -> ct.StateSpace:
+                          command_delay_s: float, measurement_periods: int,
+                          period_s: float) -> ct.StateSpace:
     """Applied force to platform deviation ``y/F`` of one axis (discrete, period h).
 
-    ``y/F = P_yc C (1 − m P_aF) / (1 + L) + P_yF``: through the estimate and the impedance
-    layer, plus the servo's own compliance to the force.
+    ``y/F = P_yc C z^{-d} (1 − m P_aF) / (1 + L) + P_yF``: through the estimate and the
+    impedance layer, plus the servos' own compliance to the force.
     """
-    servo_path = servo_as_seen_by_axis(motor, servo, axis, delay_s, period_s)
+    servo_path = servo_as_seen_by_axis(motor, servo, axis, command_delay_s, period_s)
     layer = impedance_filter(axis, period_s)
     unit = ct.ss([], [], [], [[1.0]], period_s)
-    loop = estimator_loop(motor, servo, axis, delay_s, period_s)
-    wrench_per_force = ct.feedback(unit, loop) * (unit - axis.task_inertia * servo_path[1, 1])
+    loop = estimator_loop(motor, servo, axis, command_delay_s, measurement_periods, period_s)
+    wrench_per_force = (ct.feedback(unit, loop) * _periods_late(measurement_periods, period_s)
+                        * (unit - axis.task_inertia * servo_path[1, 1]))
     return servo_path[0, 0] * layer[0, 0] * wrench_per_force + servo_path[0, 1]
 
 
 def simulate_impedance_response(motor: MotorConstants, servo: ServoConstants,
-                                axis: AxisImpedance, delay_s: float, period_s: float,
+                                axis: AxisImpedance, command_delay_s: float,
+                                measurement_periods: int, period_s: float,
                                 force: np.ndarray, engage_step: int) -> np.ndarray:
     """Axis deviation y_k under a force sequence, the impedance layer engaged from a step on.
 
@@ -181,16 +221,18 @@ def simulate_impedance_response(motor: MotorConstants, servo: ServoConstants,
     from then on the loop of :func:`impedance_closed_loop` runs from rest. With
     ``engage_step = 0`` this is that system's forced response.
     """
-    path = servo_as_seen_by_axis(motor, servo, axis, delay_s, period_s)
+    path = servo_as_seen_by_axis(motor, servo, axis, command_delay_s, period_s)
     layer = impedance_filter(axis, period_s)
     x_servo, x_layer = np.zeros(path.nstates), np.zeros(layer.nstates)
     assumed_acc, command = 0.0, 0.0
+    measured = np.zeros(measurement_periods)      # F − m ÿ of the last d periods, oldest first
     deviation = np.empty(len(force))
     for k, force_k in enumerate(np.asarray(force, dtype=float)):
         reached, acc = path.C @ x_servo + path.D[:, 1] * force_k   # D[:, 0] = 0: bus delay
         deviation[k] = reached
+        oldest, measured = measured[0], np.append(measured[1:], force_k - axis.task_inertia * acc)
         if k >= engage_step:
-            wrench = force_k + axis.task_inertia * (assumed_acc - acc)
+            wrench = oldest + axis.task_inertia * assumed_acc
             command, assumed_acc = layer.C @ x_layer + layer.D[:, 0] * wrench
             x_layer = layer.A @ x_layer + layer.B[:, 0] * wrench
         x_servo = path.A @ x_servo + path.B @ np.array([command, force_k])
@@ -198,22 +240,61 @@ def simulate_impedance_response(motor: MotorConstants, servo: ServoConstants,
 
 
 def impedance_delay_limit_s(motor: MotorConstants, servo: ServoConstants, axis: AxisImpedance,
-                            period_s: float, max_delay_s: float) -> float:
-    """Largest bus delay (whole servo samples, from one) with a stable loop.
+                            measurement_periods: int, period_s: float,
+                            max_delay_s: float) -> float:
+    """Largest command delay (whole servo samples, from one) with a stable loop.
 
     inf if the loop is stable for every delay up to ``max_delay_s``.
 
     Raises
     ------
     AnalysisError
-        If the loop is unstable already without delay.
+        If the loop is unstable already at the shortest delay.
     """
     n_max = int(math.floor(max_delay_s / servo.pid_period_s + 1e-9))
     for n in range(1, n_max + 1):
-        loop = impedance_closed_loop(motor, servo, axis, n * servo.pid_period_s, period_s)
+        loop = impedance_closed_loop(motor, servo, axis, n * servo.pid_period_s,
+                                     measurement_periods, period_s)
         if not is_stable(loop):
             if n == 1:
-                raise AnalysisError("impedance loop is unstable already at the shortest bus "
-                                    "delay (one servo sample)")
+                raise AnalysisError("impedance loop is unstable already at the shortest "
+                                    "command delay (one servo sample)")
             return (n - 1) * servo.pid_period_s
     return math.inf
+
+
+def design_impedance_mass(motor: MotorConstants, servo: ServoConstants, axis: AxisImpedance,
+                          command_delay_s: float, measurement_periods: int, period_s: float,
+                          gain_margin_target: float, damping_ratio: float = 1.0,
+                          mass_factors: np.ndarray = np.arange(1.0, 6.01, 0.25)
+                          ) -> AxisImpedance:
+    """The smallest desired mass (a factor on the axis' M) whose loop has the gain margin.
+
+    K is kept (the static compliance is the user's choice); D follows M so that the
+    desired impedance has ``D / (2 √(K M)) = damping_ratio`` (1: critically damped, as the
+    paper requires, and the fastest without overshoot). The estimator's loop gain at high
+    frequency is about m / M (the real acceleration no longer follows the assumed one), so M
+    must exceed the robot's own task inertia m by the margin.
+
+    Raises
+    ------
+    AnalysisError
+        If no factor in ``mass_factors`` reaches ``gain_margin_target``.
+    """
+    if damping_ratio < 1.0:
+        raise AnalysisError(f"design_impedance_mass: damping_ratio must be >= 1, got "
+                            f"{damping_ratio}")
+    for factor in mass_factors:
+        mass = axis.mass * float(factor)
+        candidate = dataclasses.replace(
+            axis, mass=mass, damping=damping_ratio * 2.0 * math.sqrt(axis.stiffness * mass))
+        closed = impedance_closed_loop(motor, servo, candidate, command_delay_s,
+                                       measurement_periods, period_s)
+        if not is_stable(closed):
+            continue
+        loop = estimator_loop(motor, servo, candidate, command_delay_s, measurement_periods,
+                              period_s)
+        if loop_margins(loop).gain_margin >= gain_margin_target:
+            return candidate
+    raise AnalysisError(f"design_impedance_mass: no mass up to {mass_factors[-1]} x "
+                        f"{axis.mass} reaches a gain margin of {gain_margin_target}")

@@ -77,16 +77,18 @@ def task_axis_inertias(robot: RobotParams, pose: np.ndarray
     task_inertia : ndarray, shape (6,)
         m_j = ``(G_u^T M_a G_u)_jj``, robot and rotors (kg or kg·m²).
     load_inertia_kgm2 : ndarray, shape (6,)
-        ``(G_u^T M_a,load G_u)_jj / g_j²``: the load inertia per motor for motion along the
-        axis (rotor excluded), so that ``m_j = g_j² (load + N² J_rotor)``.
+        ``(G_u^T M_a,load G_u)_jj / (G_u^T G_u)_jj``: the load inertia per motor for motion
+        along the axis (rotor excluded).
     joint_per_axis : ndarray, shape (6,)
-        ``g_j = ‖G_u e_j‖``, rad of crank motion per unit of axis motion.
+        ``g_j = 1 / √[(G_u^T G_u)^{-1}]_jj``: servos of stiffness k give the axis the
+        stiffness ``g_j² k`` against a force along it (``(G_u^T G_u)^{-1} / k`` is the
+        servos' compliance in task space; the other axes deflect freely).
     """
     load_core = ControllerCore(robot, include_rotor_inertia=False)
     full_core = ControllerCore(robot, include_rotor_inertia=True)
     G, _ = load_core.loop_jacobian(pose, np.zeros(6))
     g_u = G[ACTUATED_ROWS]
-    joint_per_axis_sq = np.diag(g_u.T @ g_u)
+    metric = g_u.T @ g_u
     task_inertia = np.diag(g_u.T @ actuator_inertia_kgm2(full_core, pose) @ g_u)
-    load = np.diag(g_u.T @ actuator_inertia_kgm2(load_core, pose) @ g_u) / joint_per_axis_sq
-    return task_inertia, load, np.sqrt(joint_per_axis_sq)
+    load = np.diag(g_u.T @ actuator_inertia_kgm2(load_core, pose) @ g_u) / np.diag(metric)
+    return task_inertia, load, 1.0 / np.sqrt(np.diag(np.linalg.inv(metric)))
