@@ -5,6 +5,7 @@ import subprocess
 import sys
 import time
 
+import dynamixel_sdk.port_handler
 import pytest
 from dynamixel_sdk import (COMM_NOT_AVAILABLE, COMM_RX_TIMEOUT, COMM_SUCCESS, GroupBulkRead,
                            GroupSyncRead, GroupSyncWrite, PacketHandler, PortHandler)
@@ -15,15 +16,26 @@ IDS = [1, 2, 3, 4, 5, 6]
 
 
 @pytest.fixture
-def sdk():
+def sdk(monkeypatch):
     """(port handler, packet handler, emulator) with the emulator serving a fresh pty."""
+    # The SDK waits 2 x LATENCY_TIMER + 2 ms for a reply (34 ms): a Python emulator thread
+    # on a loaded 2-core machine can be starved longer than that, so wait 102 ms.
+    monkeypatch.setattr(dynamixel_sdk.port_handler, "LATENCY_TIMER", 50)
+    # The SDK busy-waits for replies holding the GIL; hand it to the emulator thread often.
+    previous_interval = sys.getswitchinterval()
+    sys.setswitchinterval(0.0002)
     emulator = ServoEmulator(IDS, time_constant_s=0.02)
-    with EmulatorPort(emulator) as served:
-        port = PortHandler(served.path)
-        assert port.openPort()
-        assert port.setBaudRate(1000000)
-        yield port, PacketHandler(1.0), emulator
-        port.closePort()
+    try:
+        with EmulatorPort(emulator) as served:
+            port = PortHandler(served.path)
+            assert port.openPort()
+            try:
+                assert port.setBaudRate(1000000)
+                yield port, PacketHandler(1.0), emulator
+            finally:
+                port.closePort()
+    finally:
+        sys.setswitchinterval(previous_interval)
 
 
 def test_ping_every_servo_and_a_missing_one(sdk):
