@@ -131,6 +131,8 @@ def comply(results: np.ndarray, force_on_s: float, force_off_s: float, force_N: 
     The pushed point is `point_P_m` in the platform frame (the scenario's ``ext_point``).
     """
     t = results["time"]
+    if t[-1] <= force_on_s:
+        raise ValueError(f"the run ends at {t[-1]} s, before the force starts at {force_on_s} s")
     contact = platform_point(results, point_P_m)
     position = _columns(results, "plant.pose", (1, 2, 3))
     start = int(np.searchsorted(t, force_on_s))
@@ -153,7 +155,11 @@ FIGURES: dict[str, Callable[..., dict]] = {
 
 
 def compute_figures(options: Mapping[str, object], results: np.ndarray) -> dict:
-    """Figures of kind ``options["kind"]`` with the other options; ``{}`` without a kind."""
+    """Figures of kind ``options["kind"]`` with the other options; ``{}`` without a kind.
+
+    Figures that cannot be computed from these results (a signal not recorded, a run that
+    ends before the settle time) give ``figures_error`` and ``passed = False``.
+    """
     options = dict(options)
     kind = options.pop("kind", None)
     options.pop("plots", None)
@@ -161,4 +167,8 @@ def compute_figures(options: Mapping[str, object], results: np.ndarray) -> dict:
         return {}
     if kind not in FIGURES:
         raise KeyError(f"figures kind {kind!r} unknown; kinds: {', '.join(FIGURES)}")
-    return FIGURES[kind](results, **options)
+    try:
+        return FIGURES[kind](results, **options)
+    except (KeyError, ValueError) as error:
+        # e.g. a run shortened before the scenario's event: the run stands, the verdict fails
+        return {"figures_error": str(error.args[0] if error.args else error), "passed": False}

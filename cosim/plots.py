@@ -103,23 +103,28 @@ def stages_plot(results, out_dir: Path) -> list[Path]:
     return [_save(fig, out_dir / "stages.png")]
 
 
-def contact_plot(results, out_dir: Path) -> list[Path]:
-    """Path of the contact point against the applied force direction (paper fig. 10)."""
-    if not _has(results, "plant.contact_point[1]", "plant.ext_force[1]"):
+def contact_plot(results, out_dir: Path, point_P_m=(0.0, 0.0, 0.0)) -> list[Path]:
+    """Path of the pushed point (`point_P_m` on the platform) against the applied force
+    direction (paper fig. 10), in the base frame's x-y plane."""
+    from cosim.figures import platform_point
+
+    if not _has(results, "plant.pose[6]", "plant.ext_force[1]", "plant.ext_force[2]",
+                "plant.ext_force[3]"):
         return []
     plt = _pyplot()
-    contact = np.column_stack([results[f"plant.contact_point[{i}]"] for i in (1, 2, 3)])
+    contact = platform_point(results, point_P_m)
     force = np.column_stack([results[f"plant.ext_force[{i}]"] for i in (1, 2, 3)])
     moved = 1e3 * (contact - contact[0])
     fig, ax = plt.subplots(figsize=(6, 6))
-    ax.plot(moved[:, 0], moved[:, 1], label="contact point path")
+    ax.plot(moved[:, 0], moved[:, 1], label="pushed point path")
     peak = int(np.argmax(np.linalg.norm(force, axis=1)))
     if np.linalg.norm(force[peak]) > 0.0:
         direction = force[peak] / np.linalg.norm(force[peak]) * max(1.0, np.abs(moved).max())
         ax.annotate("", xy=(direction[0], direction[1]), xytext=(0, 0),
                     arrowprops={"arrowstyle": "->", "color": "red"})
         ax.plot([], [], color="red", label="force direction")
-    ax.set(xlabel="Δx_B [mm]", ylabel="Δy_B [mm]", aspect="equal", title="contact point vs force")
+    ax.set(xlabel="Δx_B [mm]", ylabel="Δy_B [mm]", aspect="equal",
+           title="pushed point vs force")
     ax.legend()
     return [_save(fig, out_dir / "contact.png")]
 
@@ -157,5 +162,8 @@ def make_plots(figures: Mapping[str, object], results: np.ndarray, out_dir: Path
     out_dir = Path(out_dir)
     written = signals_plot(results, out_dir)
     for plot in PLOTS_BY_KIND.get(str(figures.get("kind")), ()):
-        written += plot(results, out_dir)
+        if plot is contact_plot:
+            written += plot(results, out_dir, figures.get("point_P_m", (0.0, 0.0, 0.0)))
+        else:
+            written += plot(results, out_dir)
     return written
