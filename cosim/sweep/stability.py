@@ -68,17 +68,17 @@ def impedance_axes(sets: Mapping[str, str]) -> list[int]:
 def predicted_stable(sets: Mapping[str, str]) -> bool:
     """The analysis's verdict: the impedance loop of each axis the run sets
     (:func:`impedance_axes`) is stable at the home pose with the run's controller parameters
-    and the bus's cycle as delay."""
-    from cosim.analysis.impedance_loop import (axis_impedances, bus_cycle_time_s,
-                                               impedance_closed_loop)
+    and the bus's delays (:func:`cosim.analysis.impedance_loop.bus_delays`)."""
+    from cosim.analysis.impedance_loop import axis_impedances, bus_delays, impedance_closed_loop
     from cosim.analysis.margins import is_stable
     from models.mx64 import MotorConstants, ServoConstants
 
     robot = load_robot(overrides=controller_overrides(sets))
     motor, servo = MotorConstants.from_robot(robot), ServoConstants.from_robot(robot)
-    delay_s, period_s = bus_cycle_time_s(robot), robot["bus.control_period_s"]
+    delays, period_s = bus_delays(robot), robot["bus.control_period_s"]
     axes = axis_impedances(robot, robot.home_pose)
-    return all(is_stable(impedance_closed_loop(motor, servo, axes[i], delay_s, period_s))
+    return all(is_stable(impedance_closed_loop(motor, servo, axes[i], delays.command_s,
+                                               delays.measurement_periods, period_s))
                for i in impedance_axes(sets))
 
 
