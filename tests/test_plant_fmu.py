@@ -100,8 +100,10 @@ def test_bad_input_is_logged_and_refused(tmp_path, name, value, fragment):
     instance.fmu.doStep(0.0, 1e-3)
     setter = instance.fmu.setReal if isinstance(value, float) else instance.fmu.setInteger
     setter([instance.refs[name]], [value])
-    assert any(fragment in text for text in instance.errors()), instance.messages
     with pytest.raises(FMICallException, match="discard"):
+        instance.fmu.doStep(1e-3, 1e-3)
+    assert any(fragment in text for text in instance.errors()), instance.messages
+    with pytest.raises(FMICallException, match="discard"):      # the instance stays refused
         instance.fmu.doStep(1e-3, 1e-3)
     instance.close()
 

@@ -62,6 +62,7 @@ _OUTPUTS = [
     ("contact_force", 3, "Real", "N", "obstacle contact force on the robot, base frame"),
     ("constraint_error", 1, "Real", "m", "largest joint position mismatch"),
 ]
+_INPUT_NAMES = {base for base, *_ in _INPUTS}
 _STRINGS = [
     ("robot_file", "robot parameter file (TOML); empty: models/robot.toml"),
     ("robot_overrides", "overrides of the true robot: JSON object or 'key=value;...'"),
@@ -127,7 +128,11 @@ class Rss6Plant(Fmi2Slave):
             "ext_torque": np.zeros(3), "ext_body": np.array([0]), "ext_point": np.zeros(3),
         }
         self.strings = {"robot_file": "", "robot_overrides": ""}
+        self.values = {base: np.asarray(value, dtype=float) for base, value in self.values.items()}
         self.units: dict[str, str] = {}
+        self.output_names: list[tuple[str, int]] = []   # flat output index -> (base, index)
+        self.outputs_flat: list | None = None           # this step's outputs, built on demand
+        self.inputs_changed: set[str] = set()
         self.plant = None
         self.failure = ""          # the first error's message; non-empty: do_step refuses
         for table, causality in ((_PARAMETERS, Fmi2Causality.parameter),
@@ -154,7 +159,8 @@ class Rss6Plant(Fmi2Slave):
                 kwargs["variability"] = Fmi2Variability.discrete if kind == "Integer" \
                     else Fmi2Variability.continuous
             if causality == Fmi2Causality.output:
-                kwargs["getter"] = lambda b=base, i=index: self._output(b, i)
+                kwargs["getter"] = lambda k=len(self.output_names): self._output(k)
+                self.output_names.append((base, index))
             else:
                 kwargs["getter"] = lambda b=base, i=index: self.values[b][i].item()
                 kwargs["setter"] = lambda value, b=base, i=index, n=name: self._set(b, i, n, value)
@@ -185,21 +191,30 @@ class Rss6Plant(Fmi2Slave):
         self.log(message, status=Fmi2Status.error, category="logStatusError")
         self.failure = self.failure or message
 
-    def _output(self, base: str, index: int):
+    def _output(self, flat_index: int):
         if self.plant is None:
             return 0
-        return self.plant.outputs[base][index].item()
+        if self.outputs_flat is None:
+            outputs = self.plant.outputs
+            self.outputs_flat = [outputs[base][index].item() for base, index in self.output_names]
+        return self.outputs_flat[flat_index]
 
     def _set(self, base: str, index: int, name: str, value) -> None:
-        if self.plant is not None and base in self.plant.inputs:
-            try:
-                self.plant.set(name, value)
-            except Exception as error:
-                # pythonfmu turns any raise into fmi2Fatal: log, reject the value, and let
-                # the next fmi2DoStep return fmi2Discard.
-                self._fail(str(error))
-                return
+        # Staged here and checked by the plant at the next fmi2DoStep: pythonfmu turns any
+        # raise into fmi2Fatal, so a bad value is logged and refused there (fmi2Discard).
         self.values[base][index] = value
+        if base in _INPUT_NAMES:
+            self.inputs_changed.add(base)
+
+    def _push_inputs(self) -> None:
+        changed, self.inputs_changed = self.inputs_changed, set()
+        for base in changed:
+            try:
+                self.plant.set(base, self.values[base])
+            except Exception:         # find the element to name it (error path only)
+                for name, value in zip(_names(base, self.values[base].size), self.values[base]):
+                    self.plant.set(name, value)
+                raise
 
     def exit_initialization_mode(self):
         try:
@@ -218,11 +233,11 @@ class Rss6Plant(Fmi2Slave):
                                 damping_Ns_per_m=float(self.values["obstacle_damping"][0]))
             plant = Rss6PlantSim(robot, substeps=int(self.values["substeps"][0]),
                                  obstacle=obstacle)
-            plant.setup(self.values["start_pose"])
-            for base in ("ext_force", "ext_torque", "ext_body", "ext_point"):
-                plant.set(base, self.values[base])
+            plant.setup(self.values["start_pose"])     # goals start at the present ticks
             self.plant = plant
-        except Exception as error:   # reported by the next fmi2DoStep (see _set)
+            self.inputs_changed.update(("ext_force", "ext_torque", "ext_body", "ext_point"))
+            self._push_inputs()
+        except Exception as error:   # reported by the next fmi2DoStep
             self._fail(f"initialisation failed: {type(error).__name__}: {error}")
 
     def do_step(self, current_time: float, step_size: float) -> bool:
@@ -230,9 +245,19 @@ class Rss6Plant(Fmi2Slave):
             self._fail(f"do_step refused: {self.failure or 'the plant is not initialised'}")
             return False
         try:
+            self._push_inputs()
+        except Exception as error:   # a bad input value: its name and the reason
+            self._fail(f"input refused: {error}")
+            return False
+        try:
             self.plant.do_step(current_time, step_size)
         except Exception as error:
             self._fail(f"do_step at t = {current_time}: {error}")
             self.log(traceback.format_exc(), status=Fmi2Status.error, category="logStatusError")
             return False
+        self.outputs_flat = None
         return True
+
+    def terminate(self):
+        if self.plant is not None:
+            self.plant.close()
