@@ -81,10 +81,14 @@ class Mx64:
         Dynamixel ID (0..253).
     time_constant_s : float
         First-order time constant of the position response.
+    alarm_bits : int
+        Error bits this servo reports in every status packet (e.g. 1 << 5 overload), as a
+        real servo does while the condition lasts.
     """
 
     servo_id: int
     time_constant_s: float = 0.05
+    alarm_bits: int = 0
     table: bytearray = field(default_factory=lambda: bytearray(TABLE_BYTES))
     position_ticks: float = 2048.0
     registered: tuple[int, bytes] | None = None
@@ -124,8 +128,12 @@ class Mx64:
     def read(self, address: int, length: int) -> bytes:
         """Status packet for a READ of `length` bytes from `address`."""
         if length == 0 or address + length > TABLE_BYTES:
-            return status_packet(self.id, ERROR_RANGE)
-        return status_packet(self.id, 0, bytes(self.table[address:address + length]))
+            return self.status(ERROR_RANGE)
+        return self.status(0, bytes(self.table[address:address + length]))
+
+    def status(self, error: int, params: bytes = b"") -> bytes:
+        """A status packet from this servo, with its alarm bits added."""
+        return status_packet(self.id, error | self.alarm_bits, params)
 
     def write(self, address: int, data: bytes) -> int:
         """Write registers; returns the status error bits."""
@@ -230,20 +238,20 @@ class ServoEmulator:
         if servo is None:
             return b""  # another ID, or a broadcast that needs no answer
         if instruction == PING:
-            return status_packet(servo.id, 0)
+            return servo.status(0)
         if instruction == READ and len(params) == 2:
             return servo.read(params[0], params[1])
         if instruction == WRITE and len(params) >= 2:
-            return status_packet(servo.id, servo.write(params[0], params[1:]))
+            return servo.status(servo.write(params[0], params[1:]))
         if instruction == REG_WRITE and len(params) >= 2:
             servo.registered = (params[0], bytes(params[1:]))
-            return status_packet(servo.id, 0)
+            return servo.status(0)
         if instruction == ACTION:
             if servo.registered is not None:
                 servo.write(*servo.registered)
                 servo.registered = None
             return b""
-        return status_packet(servo.id, ERROR_INSTRUCTION)
+        return servo.status(ERROR_INSTRUCTION)
 
 
 class EmulatorPort:

@@ -84,6 +84,7 @@ def test_register_mapping_both_ways():
             np.testing.assert_allclose(measured, expected, rtol=1e-12, atol=1e-12)
             ticks = ROBOT["servo.zero_offset_ticks"][i] + ROBOT["servo.direction"][i] * goals[i] * 4096 / (2 * math.pi)
             assert bus.get(f"dxl_goal_position[{i + 1}]") == round(ticks)
+        assert bus.get_array("servo_error") == [0] * 6
         # The round trip goal -> ticks -> position is exact to one tick.
         for i in SIX:
             bus.set(f"dxl_present_position[{i + 1}]", bus.get(f"dxl_goal_position[{i + 1}]"))

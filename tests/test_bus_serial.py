@@ -26,6 +26,15 @@ def _goal_register(servo):
     return servo.table[30] | servo.table[31] << 8
 
 
+def _step_until(bus, condition, max_steps=500):
+    """Step until condition(bus) holds: serial readings arrive after wall-clock bus time."""
+    for _ in range(max_steps):
+        bus.step(PERIOD_S)
+        if condition(bus):
+            return True
+    return False
+
+
 @pytest.mark.parametrize("read_mode", ["bulk", "read"])
 def test_end_to_end_over_a_pty(read_mode):
     emulator = ServoEmulator(time_constant_s=0.01)
@@ -61,15 +70,12 @@ def test_end_to_end_over_a_pty(read_mode):
         assert bus.get("bus_ok")
         assert bus.get("error_count") == 0
         assert 0.0 < bus.get("cycle_time") < 0.5
-
-
-def _step_until(bus, condition, max_steps=500):
-    """Step until condition(bus) holds: serial readings arrive after wall-clock bus time."""
-    for _ in range(max_steps):
-        bus.step(PERIOD_S)
-        if condition(bus):
-            return True
-    return False
+        # A servo's alarm (overload, bit 5) arrives in its status packets' error byte.
+        assert bus.get_array("servo_error") == [0] * 6
+        emulator.servo(2).alarm_bits = 1 << 5
+        assert _step_until(bus, lambda b: b.get("servo_error[2]") == 32)
+        assert bus.get_array("servo_error") == [0, 32, 0, 0, 0, 0]
+        assert bus.get("error_count") == 0       # an alarm is not a communication error
 
 
 def test_missing_servo_is_counted_drops_bus_ok_and_recovers():

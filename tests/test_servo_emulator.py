@@ -54,6 +54,10 @@ def test_read_and_write(sdk):
     assert packets.write2ByteTxRx(port, 3, 30, 3000) == (COMM_SUCCESS, 0)
     assert packets.read2ByteTxRx(port, 3, 30)[0] == 3000
     assert emulator.servo(3).table[30] | emulator.servo(3).table[31] << 8 == 3000
+    # An alarm (overheating, bit 2) is reported in every status packet while it lasts.
+    emulator.servo(3).alarm_bits = 1 << 2
+    assert packets.read2ByteTxRx(port, 3, 36)[1:] == (COMM_SUCCESS, 1 << 2)
+    emulator.servo(3).alarm_bits = 0
     # A read past the control table is answered with the range error bit.
     _, result, error = packets.read1ByteTxRx(port, 3, 80)
     assert result == COMM_SUCCESS and error & (1 << 3)

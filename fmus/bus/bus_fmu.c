@@ -41,6 +41,7 @@ typedef struct {
     int pending;
     double due_s;
     JointState joints;
+    int servo_error[BUS_N_SERVOS];
     fmi2Boolean bus_ok;
     long error_count;
     long injected_faults;
@@ -342,6 +343,9 @@ static void publish_state(BusFmu *bus, const StateDelivery *state)
     memcpy(v->velocity, state->joints.velocity_rad_s, sizeof v->velocity);
     memcpy(v->current, state->joints.current_A, sizeof v->current);
     memcpy(v->load, state->joints.load, sizeof v->load);
+    for (int i = 0; i < BUS_N_SERVOS; ++i) {
+        v->servo_error[i] = state->servo_error[i];
+    }
     v->bus_ok[0] = state->bus_ok;
     v->error_count[0] = (fmi2Integer)state->error_count;
     v->injected_faults[0] = (fmi2Integer)state->injected_faults;
@@ -396,6 +400,9 @@ static void run_cycle(BusFmu *bus, int write_goals, double start_s)
     state->pending = 1;
     state->due_s = start_s + cycle_s;
     state->joints = bus->host.joints;
+    for (int i = 0; i < BUS_N_SERVOS; ++i) {
+        state->servo_error[i] = bus->host.status_error[i];
+    }
     state->bus_ok = bus_ok(&bus->config, &bus->host) ? fmi2True : fmi2False;
     state->error_count = bus->host.failed_replies;
     state->injected_faults = bus->serial ? 0 : bus->sim.injected_faults;

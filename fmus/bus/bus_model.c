@@ -83,9 +83,11 @@ int bus_write_goals(const BusConfig *config, BusHost *host, const BusLink *link,
 static unsigned register_word(const uint8_t *bytes) { return bytes[0] | ((unsigned)bytes[1] << 8); }
 
 static void store_reply(const BusConfig *config, BusHost *host, int servo, BusReadGroup group,
-                        const uint8_t *data)
+                        const DxlPacket *reply)
 {
+    const uint8_t *data = reply->params;
     JointState *joints = &host->joints;
+    host->status_error[servo] = reply->code;
     if (group == BUS_GROUP_MOTION) {
         joints->position_rad[servo] = bus_position_rad(config, servo, (int)register_word(data));
         joints->velocity_rad_s[servo] = bus_velocity_rad_s(config, servo, (int)register_word(data + 2));
@@ -125,7 +127,7 @@ static void accept_packets(const BusConfig *config, BusHost *host, BusReadGroup 
             dxl_parser_reject_last(&host->parser);
             continue;
         }
-        store_reply(config, host, servo, group, packet.params);
+        store_reply(config, host, servo, group, &packet);
         expected[servo] = 0;
         *n_waiting -= 1;
     }

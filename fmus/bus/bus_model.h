@@ -65,6 +65,7 @@ typedef struct {
 typedef struct {
     DxlParser parser;
     JointState joints;
+    uint8_t status_error[BUS_N_SERVOS];   /* error byte of each servo's last good reply */
     int consecutive_failures[BUS_N_SERVOS];
     long failed_replies;                  /* since start */
     int link_errors;                      /* send failures since start */

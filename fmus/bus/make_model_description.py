@@ -96,6 +96,9 @@ def variables(robot) -> list[Variable]:
                  "Status replies the fault generator lost, delayed or corrupted (sim mode)"),
         Variable("overrun_count", "Integer", "output", "cycles",
                  "Cycles longer than control_period, since start"),
+        Variable("servo_error", "Integer", "output", "bits",
+                 "Error byte of servo i's last good status packet (0 voltage, 1 angle limit, "
+                 "2 overheating, 3 range, 4 checksum, 5 overload, 6 instruction)", six),
         # parameters
         Variable("servo_id", "Integer", "parameter", "id", "Dynamixel ID of servo i", six,
                  list(robot["servo.ids"])),
