@@ -44,12 +44,6 @@ def measure(args) -> dict:
     figures["realtime_factor_target_met"] = summary["realtime_factor"] >= 2.0
     figures["master_overhead_target_met"] = summary["master_overhead_fraction"] <= 0.10
 
-    try:
-        simulate_with_fmpy(DEFAULT_SYSTEM, 0.01, 0.001)
-        figures["fmpy_ssp_real_system"] = "runs"
-    except Exception as error:  # noqa: BLE001 - reported, not raised: it is a figure
-        figures["fmpy_ssp_real_system"] = f"fails: {error}"
-
     with tempfile.TemporaryDirectory(prefix="rss6-bench-") as folder:
         stubs = {role: build_stub_fmu(role, Path(folder)) for role in CONTRACTS}
         reference, fmpy_wall_s = simulate_with_fmpy(DEFAULT_SYSTEM, stop_s, 0.001, stubs)
@@ -61,4 +55,10 @@ def measure(args) -> dict:
     figures["stub_system_fmpy_ssp_wall_s"] = fmpy_wall_s
     figures["vs_fmpy_ssp_ratio"] = ours_wall_s / fmpy_wall_s
     figures["not_slower_than_fmpy_ssp"] = ours_wall_s <= fmpy_wall_s
+    # last: after fmpy's SSP run fails, fmpy leaves state behind that breaks later extractions
+    try:
+        simulate_with_fmpy(DEFAULT_SYSTEM, 0.01, 0.002)
+        figures["fmpy_ssp_real_system"] = "runs"
+    except Exception as error:  # noqa: BLE001 - reported, not raised: it is a figure
+        figures["fmpy_ssp_real_system"] = f"fails: {error}"
     return figures

@@ -13,6 +13,8 @@ from __future__ import annotations
 import io
 import re
 import secrets
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 from typing import Iterable, Mapping
@@ -91,10 +93,10 @@ def build_stub_fmu(role: str, dest_dir: str | Path, drop: Iterable[str] = (),
     """Build a stub FMU for `role` in `dest_dir` (see module docstring); return its path.
 
     Each build gets a unique module and class name, as pythonfmu runs every FMU's Python
-    in the host interpreter.
+    in the host interpreter. The build runs in a fresh interpreter: once a pythonfmu FMU
+    has run in this one, ``import pythonfmu`` finds that FMU's bundled copy, which cannot
+    build FMUs.
     """
-    from pythonfmu import FmuBuilder
-
     dest_dir = Path(dest_dir)
     dest_dir.mkdir(parents=True, exist_ok=True)
     token = secrets.token_hex(4)
@@ -104,7 +106,9 @@ def build_stub_fmu(role: str, dest_dir: str | Path, drop: Iterable[str] = (),
     script.write_text(_SCRIPT.format(
         variables=[(r.name, r.causality, r.type) for r in requirements],
         class_name=class_name, role=role))
-    fmu = Path(FmuBuilder.build_FMU(script, dest=dest_dir))
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script),
+                    "-d", str(dest_dir)], check=True, capture_output=True)
+    fmu = dest_dir / f"{class_name}.fmu"
     _add_units(fmu, {r.name: r.unit for r in requirements if r.unit})
     return fmu
 
