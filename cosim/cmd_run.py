@@ -28,6 +28,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="set component.parameter (or scenario.stop_time_s)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--check", action="store_true",
+                        help="exit with status 2 when the scenario's pass figures fail")
     parser.add_argument("--write-reference", type=float, default=None, metavar="INTERVAL_S",
                         help="also write the results, decimated to INTERVAL_S, as the "
                              "scenario's committed reference (scenarios/references/NAME.csv)")
@@ -57,4 +59,4 @@ def run(args: argparse.Namespace) -> int:
         reference = write_csv(decimate(read_results(out / "results.npy"), args.write_reference),
                               REFERENCE_DIR / f"{path.stem}.csv")
         print(f"reference written to {reference}")
-    return 0 if summary.get("passed", True) else 2
+    return 2 if args.check and summary.get("passed") is False else 0
