@@ -92,11 +92,23 @@ def scenario_fmus(scenario: Path) -> dict[str, Path]:
 
 
 def fmu_variables(fmus: Mapping[str, Path]) -> dict[str, set[str]]:
-    """The variable names of each component's FMU (from its modelDescription.xml)."""
+    """The variable names of each component's FMU (from its modelDescription.xml).
+
+    Raises
+    ------
+    ValueError
+        Naming the component and the FMU whose model description cannot be read.
+    """
     from fmpy import read_model_description
 
-    return {component: {v.name for v in read_model_description(str(path)).modelVariables}
-            for component, path in fmus.items()}
+    variables = {}
+    for component, path in fmus.items():
+        try:
+            description = read_model_description(str(path))
+        except Exception as error:   # fmpy raises several kinds for a broken FMU
+            raise ValueError(f"component {component}: cannot read {path}: {error}") from None
+        variables[component] = {v.name for v in description.modelVariables}
+    return variables
 
 
 def unknown_targets(targets: Mapping[str, str], variables: Mapping[str, set[str]]) -> list[str]:

@@ -50,18 +50,23 @@ def check_scenario_targets(study: Study) -> dict[str, Path]:
     Raises
     ------
     StudyError
-        Naming the missing scenario, or each parameter whose target no component has.
+        Naming the missing scenario, an FMU that cannot be read, or each parameter whose
+        target no component has.
     """
     where = study.source or study.name
     if not study.scenario.is_file():
         raise StudyError(f"{where}: study.scenario: no scenario file {study.scenario}")
     fmus = scenario_fmus(study.scenario)
+    try:
+        variables = fmu_variables(fmus)
+    except ValueError as error:
+        raise StudyError(f"{where}: scenario {study.scenario.name}: {error}") from None
     targets = {f"sets.{key}": key for key in study.sets or {}}
     targets.update({f"parameters.{p.name}.set": target for p in study.parameters
                     for target in p.targets if not target.startswith(ROBOT_PREFIX)})
     if any(target.startswith(ROBOT_PREFIX) for p in study.parameters for target in p.targets):
         targets["robot.* targets"] = ROBOT_OVERRIDES_SET
-    problems = unknown_targets(targets, fmu_variables(fmus))
+    problems = unknown_targets(targets, variables)
     if problems:
         raise StudyError(f"{where}: targets the scenario {study.scenario.name} does not have:\n"
                          + "\n".join(f"  - {problem}" for problem in problems))
