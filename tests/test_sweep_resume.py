@@ -80,3 +80,12 @@ def test_changed_design_reruns_the_changed_runs_only(tmp_path):
     result = run_study(changed, out)
     assert result.executed == 2 + 2   # the two mass = 3.0 runs and the two failed ones
     assert [r["mass"] for r in result.records] == [1.0, 1.0, 0.0, 0.0, 3.0, 3.0]
+
+
+def test_seeded_study_rerun_gives_an_identical_table(tmp_path):
+    study = load(tmp_path)
+    first = run_study(study, tmp_path / "first")
+    second = run_study(load(tmp_path), tmp_path / "second")
+    reseeded = run_study(load(tmp_path, STUDY.replace("seed = 5", "seed = 6")), tmp_path / "third")
+    assert second.table.read_text() == first.table.read_text()
+    assert reseeded.table.read_text() != first.table.read_text()
