@@ -756,7 +756,8 @@ class Rss6PlantSim:
             self._thread = None
 
     def __del__(self) -> None:
-        self.close()
+        if getattr(self, "_thread", None) is not None:   # __init__ may have failed early
+            self.close()
 
     # ------------------------------------------------------------ outputs
 
