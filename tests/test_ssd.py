@@ -84,3 +84,42 @@ def test_fmpy_ssp_and_our_master_agree_on_stub_components(stubs):
     reference = _agreement(stubs, 0.02, 0.001)
     # the loop carried something: the stubs' outputs moved away from their zero start
     assert np.ptp(reference["plant.pose[1]"]) > 0.0
+
+
+BINDING = """        <ssd:ParameterBindings>
+          <ssd:ParameterBinding>
+            <ssd:ParameterValues>
+              <ssv:ParameterSet version="1.0" name="plant">
+                <ssv:Parameters>
+                  <ssv:Parameter name="gain"><ssv:Real value="0.05"/></ssv:Parameter>
+                </ssv:Parameters>
+              </ssv:ParameterSet>
+            </ssd:ParameterValues>
+          </ssd:ParameterBinding>
+        </ssd:ParameterBindings>
+"""
+
+
+def test_parameter_bindings_are_applied_like_a_set(stubs, tmp_path):
+    from cosim import run_scenario
+    from cosim.results import compare, read_results
+
+    text = DEFAULT_SYSTEM.read_text()
+    plant = text.index('<ssd:Component name="plant"')
+    annotations = text.index("<ssd:Annotations>", plant)
+    bound = tmp_path / "bound.ssd"
+    bound.write_text(text[:annotations].rstrip(" ") + BINDING + "        " + text[annotations:]
+                     .replace('source="../fmus', f'source="{DEFAULT_SYSTEM.parent}/../fmus'))
+    assert read_ssd(bound).components["plant"].parameters == {"gain": "0.05"}
+    from fmpy.ssp.ssd import read_ssd as fmpy_read_ssd
+    fmpy_read_ssd(str(pack_ssp(bound, tmp_path / "bound.ssp", stubs)), validate=True)
+    runs = {}
+    for label, system, sets in (("bound", bound, {}), ("set", DEFAULT_SYSTEM, {"plant.gain": "0.05"}),
+                                ("default", DEFAULT_SYSTEM, {})):
+        scenario = tmp_path / f"{label}.toml"
+        scenario.write_text(f'description = "x"\nsystem = "{system}"\nstop_time_s = 0.01\n'
+                            '[record]\nsignals = ["plant.pose[1]", "bus.position[1]"]\n')
+        run_scenario(scenario, tmp_path / label, sets=sets, swaps=stubs)
+        runs[label] = read_results(tmp_path / label / "results.npy")
+    assert compare(runs["bound"], runs["set"], {"default_abs": 0.0, "default_rel": 0.0}) == []
+    assert compare(runs["bound"], runs["default"]) != []
