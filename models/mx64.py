@@ -185,6 +185,11 @@ def pid_gains(p_register: int, i_register: int, d_register: int) -> tuple[float,
     return p_register / 8.0, i_register * 1000.0 / 2048.0, d_register * 4.0 / 1000.0
 
 
+def _limit(value, lower: float, upper: float) -> np.ndarray:
+    """``np.clip`` without its per-call overhead (called several times per plant step)."""
+    return np.minimum(np.maximum(value, lower), upper)
+
+
 # ---------------------------------------------------------------- register conversions
 
 def joint_to_ticks(q_rad: np.ndarray, servo: ServoConstants) -> np.ndarray:
@@ -201,7 +206,7 @@ def ticks_to_joint(ticks: np.ndarray, servo: ServoConstants) -> np.ndarray:
 def position_register(q_rad: np.ndarray, servo: ServoConstants) -> np.ndarray:
     """Present position register (int, 0..4095): the encoder tick nearest q, saturated."""
     ticks = np.rint(joint_to_ticks(q_rad, servo))
-    return np.clip(ticks, 0, REGISTER_MAX).astype(np.int64)
+    return _limit(ticks, 0, REGISTER_MAX).astype(np.int64)
 
 
 def _signed_register(servo_sense_value: np.ndarray, unit: float) -> np.ndarray:
@@ -248,7 +253,7 @@ def load_from_register(register: np.ndarray, motor: MotorConstants,
 def current_register(current_A: np.ndarray, servo: ServoConstants) -> np.ndarray:
     """Current register (int, 0..4095): ``2048 + servo-sense current / 4.5 mA``, saturated."""
     value = CURRENT_ZERO + np.rint(servo.direction * np.asarray(current_A) / servo.current_unit_A)
-    return np.clip(value, 0, REGISTER_MAX).astype(np.int64)
+    return _limit(value, 0, REGISTER_MAX).astype(np.int64)
 
 
 def current_from_register(register: np.ndarray, servo: ServoConstants) -> np.ndarray:
@@ -286,7 +291,7 @@ def pid_update(goal_ticks: np.ndarray, present_ticks: np.ndarray,
            + servo.kd_pwm_s_per_tick * (error - previous_error_ticks) / period)
     saturated = np.abs(raw) > servo.pwm_full_scale
     integral_new = np.where(saturated, integral_tick_s, integral_new)
-    pwm = np.clip(raw, -servo.pwm_full_scale, servo.pwm_full_scale)
+    pwm = _limit(raw, -servo.pwm_full_scale, servo.pwm_full_scale)
     return pwm, integral_new, error
 
 
@@ -300,7 +305,7 @@ def motor_current(voltage_V: np.ndarray, qdot_rad_s: np.ndarray,
     """Joint-side current (A): ``(V − k_e N ω) / R`` clipped to the current limit."""
     current = (np.asarray(voltage_V) - motor.back_emf_Vs_per_rad * np.asarray(qdot_rad_s)) \
         / motor.resistance_ohm
-    return np.clip(current, -motor.current_limit_A, motor.current_limit_A)
+    return _limit(current, -motor.current_limit_A, motor.current_limit_A)
 
 
 def friction_torque(qdot_rad_s: np.ndarray, motor: MotorConstants,
@@ -311,7 +316,7 @@ def friction_torque(qdot_rad_s: np.ndarray, motor: MotorConstants,
     ``stiction_speed_rad_s`` and ``−coulomb · sign(ω)`` above it.
     """
     qdot = np.asarray(qdot_rad_s, dtype=float)
-    coulomb = -motor.coulomb_friction_Nm * np.clip(qdot / stiction_speed_rad_s, -1.0, 1.0)
+    coulomb = -motor.coulomb_friction_Nm * _limit(qdot / stiction_speed_rad_s, -1.0, 1.0)
     return coulomb - motor.viscous_friction_Nms * qdot
 
 

@@ -118,29 +118,45 @@ def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      a[0] * b[1] - a[1] * b[0]])
 
 
+def _ep_bilinear_maps() -> tuple[np.ndarray, np.ndarray]:
+    """Constant maps from Euler-parameter products to rotation and angular velocity.
+
+    ``R.flat = (p ⊗ p).flat @ ROTATION`` for a unit p (each entry of R is a quadratic form
+    in p), and ``ω = 2 G(p) ṗ = (p ⊗ ṗ).flat @ ANGULAR``.
+    """
+    rotation = np.zeros((4, 4, 9))
+    for (i, j), terms in {
+            (0, 0): [(0, 0, 1), (1, 1, 1), (2, 2, -1), (3, 3, -1)],
+            (1, 1): [(0, 0, 1), (1, 1, -1), (2, 2, 1), (3, 3, -1)],
+            (2, 2): [(0, 0, 1), (1, 1, -1), (2, 2, -1), (3, 3, 1)],
+            (0, 1): [(1, 2, 2), (0, 3, -2)], (1, 0): [(1, 2, 2), (0, 3, 2)],
+            (0, 2): [(1, 3, 2), (0, 2, 2)], (2, 0): [(1, 3, 2), (0, 2, -2)],
+            (1, 2): [(2, 3, 2), (0, 1, -2)], (2, 1): [(2, 3, 2), (0, 1, 2)]}.items():
+        for a, b, weight in terms:
+            rotation[a, b, 3 * i + j] += weight
+    # G = [[-p1, p0, -p3, p2], [-p2, p3, p0, -p1], [-p3, -p2, p1, p0]] as (a, sign) per column
+    g = [[(1, -1), (0, 1), (3, -1), (2, 1)],
+         [(2, -1), (3, 1), (0, 1), (1, -1)],
+         [(3, -1), (2, -1), (1, 1), (0, 1)]]
+    angular = np.zeros((4, 4, 3))
+    for row in range(3):
+        for column, (a, sign) in enumerate(g[row]):
+            angular[a, column, row] = 2.0 * sign
+    return rotation.reshape(16, 9), angular.reshape(16, 3)
+
+
+_EP_TO_ROTATION, _EP_TO_ANGULAR = _ep_bilinear_maps()
+
+
 def _rotation_from_ep(ep: np.ndarray) -> np.ndarray:
     """Rotation matrices (n, 3, 3) from Euler parameters (n, 4), normalised."""
-    p0, p1, p2, p3 = (ep / np.sqrt((ep * ep).sum(axis=1))[:, None]).T
-    rotation = np.empty((len(ep), 3, 3))
-    rotation[:, 0, 0] = 1 - 2 * (p2 * p2 + p3 * p3)
-    rotation[:, 0, 1] = 2 * (p1 * p2 - p0 * p3)
-    rotation[:, 0, 2] = 2 * (p1 * p3 + p0 * p2)
-    rotation[:, 1, 0] = 2 * (p1 * p2 + p0 * p3)
-    rotation[:, 1, 1] = 1 - 2 * (p1 * p1 + p3 * p3)
-    rotation[:, 1, 2] = 2 * (p2 * p3 - p0 * p1)
-    rotation[:, 2, 0] = 2 * (p1 * p3 - p0 * p2)
-    rotation[:, 2, 1] = 2 * (p2 * p3 + p0 * p1)
-    rotation[:, 2, 2] = 1 - 2 * (p1 * p1 + p2 * p2)
-    return rotation
+    p = ep / np.sqrt((ep * ep).sum(axis=1))[:, None]
+    return ((p[:, :, None] * p[:, None, :]).reshape(-1, 16) @ _EP_TO_ROTATION).reshape(-1, 3, 3)
 
 
 def _angular_from_ep(ep: np.ndarray, ep_rate: np.ndarray) -> np.ndarray:
     """Global angular velocity (or, with ep_rate = p̈, acceleration) ω = 2 G(p) ṗ, (n, 3)."""
-    p0, p1, p2, p3 = ep.T
-    d0, d1, d2, d3 = ep_rate.T
-    return 2.0 * np.column_stack([-p1 * d0 + p0 * d1 - p3 * d2 + p2 * d3,
-                                  -p2 * d0 + p3 * d1 + p0 * d2 - p1 * d3,
-                                  -p3 * d0 - p2 * d1 + p1 * d2 + p0 * d3])
+    return (ep[:, :, None] * ep_rate[:, None, :]).reshape(-1, 16) @ _EP_TO_ANGULAR
 
 
 def _rotation_about_y(angle: float) -> np.ndarray:
@@ -282,8 +298,10 @@ class _SolverThread:
 
     def __init__(self, mbs, settings, start_s: float, step_s: float) -> None:
         self.step_s = step_s
-        self._resume = threading.Semaphore(0)
-        self._paused = threading.Semaphore(0)
+        # Two plain locks used as binary semaphores (created taken): a C-level handoff.
+        self._resume, self._paused = threading.Lock(), threading.Lock()
+        self._resume.acquire()
+        self._paused.acquire()
         self._stopping = False
         self.failure: str | None = None
         settings.timeIntegration.startTime = start_s
