@@ -99,6 +99,7 @@ class _Config(ctypes.Structure):
                 ("torque_per_current_NmpA", _D6), ("torque_offset_Nm", _D6),
                 ("filter_time_constant_s", ctypes.c_double),
                 ("filter_alpha", ctypes.c_double), ("lead_s", ctypes.c_double),
+                ("deflection_rad_per_Nm", ctypes.c_double),
                 ("recovery_tolerance_m", ctypes.c_double),
                 ("recovery_tolerance_rad", ctypes.c_double),
                 ("trajectory", _Trajectory), ("impedance", _Impedance),

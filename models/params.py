@@ -93,6 +93,7 @@ SCHEMA: dict[str, tuple[str, tuple[int, ...], Any, Any]] = {
     "bus.fault_seed": ("int", (), 0, 2**31 - 1),
     "controller.torque_per_current": ("float", (6,), -100.0, 100.0),
     "controller.torque_offset": ("float", (6,), -100.0, 100.0),
+    "controller.deflection_compensation": ("float", (), 0.0, 2.0),
     "controller.impedance.mass": ("float", (6,), 1e-9, 1e6),
     "controller.impedance.damping": ("float", (6,), 0.0, 1e9),
     "controller.impedance.stiffness": ("float", (6,), 1e-9, 1e9),

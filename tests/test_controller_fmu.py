@@ -13,7 +13,8 @@ from fmpy.validation import validate_fmu
 from numpy.testing import assert_allclose
 
 from controller.cascade import CascadeController, Mode
-from controller.core import model_from_robot
+from controller.core import ControllerCore, model_from_robot
+from models import mx64
 from models.params import load_robot
 from rss6.paths import FMU_BUILD_DIR
 from test_monitor import IdealServoPlant
@@ -70,6 +71,26 @@ def test_nominal_model_built_in_c_equals_the_core_binding():
         else:
             assert_allclose(np.ctypeslib.as_array(a), np.ctypeslib.as_array(b), rtol=0,
                             atol=1e-15, err_msg=field)
+
+
+def test_goal_adds_the_servo_deflection_under_the_expected_torque():
+    # Static P-loop stiffness from the MX-64 model (models/mx64.py): PWM = Kp e,
+    # V = PWM / pwm_full_scale * supply, tau = efficiency N k_t V / R.
+    kp, _, _ = mx64.pid_gains(ROBOT["servo.p_gain_register"], 0, 0)
+    motor = mx64.MotorConstants.from_robot(ROBOT)
+    servo = mx64.ServoConstants.from_robot(ROBOT)
+    stiffness_Nm_per_rad = (kp / servo.pwm_full_scale * motor.supply_voltage_V
+                            / motor.resistance_ohm * ROBOT["motor.gear_efficiency"]
+                            * ROBOT["motor.gear_ratio"] * ROBOT["motor.torque_constant"]
+                            * servo.ticks_per_rad)
+    core = ControllerCore(ROBOT)
+    u, _ = core.expected_torques(ROBOT.home_pose, np.zeros(6), np.zeros(6))
+    crank_angles = core.ik(ROBOT.home_pose)[6::3]
+    for fraction in (0.0, 1.0):
+        controller = CascadeController(
+            ROBOT, overrides={"controller.deflection_compensation": fraction})
+        assert_allclose(controller.reset(), crank_angles + fraction * u / stiffness_Nm_per_rad,
+                        rtol=0, atol=1e-12)
 
 
 def record_python_run(seconds):

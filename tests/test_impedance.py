@@ -106,7 +106,8 @@ def test_defaults_are_critically_damped_or_better():
     robot = load_robot()
     mass, damping, stiffness = (robot.array(f"controller.impedance.{key}")
                                 for key in ("mass", "damping", "stiffness"))
-    assert np.all(damping / (2.0 * np.sqrt(stiffness * mass)) >= 1.0)
+    # robot.toml writes D = 2 sqrt(K M) to four significant digits
+    assert np.all(damping / (2.0 * np.sqrt(stiffness * mass)) >= 1.0 - 5e-4)
 
 
 def test_larger_mass_moves_slower():

@@ -13,7 +13,8 @@ from controller.cascade import (CascadeConfigurationError, CascadeController, Ca
 from controller.core import ControllerCore
 from models.params import load_robot
 
-ROBOT = load_robot()
+# The ideal servo plant below has no static deflection, so there is nothing to compensate.
+ROBOT = load_robot(overrides={"controller.deflection_compensation": 0.0})
 PERIOD_S = ROBOT["bus.control_period_s"]
 HOME = ROBOT.home_pose
 CORE = ControllerCore(ROBOT)

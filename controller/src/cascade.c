@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "rss6/dynamics.h"
 #include "rss6/estimation.h"
 #include "rss6/kinematics.h"
 
@@ -41,6 +42,14 @@
     X(GRAVITY, "gravity.vector", 3, 0, "m/s2", "Gravity acceleration in the base frame") \
     X(GEAR_RATIO, "motor.gear_ratio", 1, 0, "1", "Servo gear ratio (reflects the rotor inertia)") \
     X(ROTOR_INERTIA, "motor.rotor_inertia", 1, 0, "kg.m2", "Rotor inertia, motor side; 0 leaves it out of the model") \
+    X(SUPPLY, "motor.supply_voltage", 1, 0, "V", "Servo supply voltage (servo stiffness for the deflection compensation)") \
+    X(RESISTANCE, "motor.resistance", 1, 0, "Ohm", "Motor winding resistance (servo stiffness)") \
+    X(TORQUE_CONSTANT, "motor.torque_constant", 1, 0, "N.m/A", "Motor torque constant, motor side (servo stiffness)") \
+    X(EFFICIENCY, "motor.gear_efficiency", 1, 0, "1", "Gear efficiency (servo stiffness)") \
+    X(P_GAIN, "servo.p_gain_register", 1, 1, "1", "Servo P gain register, Kp = P/8 PWM units per tick (servo stiffness)") \
+    X(PWM_FULL, "servo.pwm_full_scale", 1, 0, "1", "PID output meaning full supply voltage (servo stiffness)") \
+    X(TICKS, "servo.ticks_per_rev", 1, 1, "1", "Encoder ticks per revolution (servo stiffness)") \
+    X(DEFLECTION, "controller.deflection_compensation", 1, 0, "1", "Fraction of the servo's static deflection under the expected torque added to each goal") \
     X(PERIOD, "bus.control_period_s", 1, 0, "s", "Control period: the controller steps once per period") \
     X(TORQUE_GAIN, "controller.torque_per_current", 6, 0, "N.m/A", "Current-to-torque calibration gain per servo") \
     X(TORQUE_OFFSET, "controller.torque_offset", 6, 0, "N.m", "Current-to-torque calibration offset per servo") \
@@ -205,11 +214,23 @@ static int check_settings(const double *s, char *message, size_t size)
         {S_TOL_POSITION, "controller.monitor.recovery_tolerance_position"},
         {S_TOL_ANGLE, "controller.monitor.recovery_tolerance_angle"},
         {S_ROTOR_INERTIA, "motor.rotor_inertia"},
+        {S_DEFLECTION, "controller.deflection_compensation"},
     };
     for (size_t i = 0; i < sizeof non_negative / sizeof non_negative[0]; ++i) {
         if (s[non_negative[i].index] < 0.0) {
             snprintf(message, size, "%s: must be >= 0, got %g", non_negative[i].key,
                      s[non_negative[i].index]);
+            return 1;
+        }
+    }
+    const struct { int index; const char *key; } positive[] = {
+        {S_SUPPLY, "motor.supply_voltage"}, {S_RESISTANCE, "motor.resistance"},
+        {S_PWM_FULL, "servo.pwm_full_scale"}, {S_TICKS, "servo.ticks_per_rev"},
+    };
+    for (size_t i = 0; i < sizeof positive / sizeof positive[0]; ++i) {
+        if (!(s[positive[i].index] > 0.0)) {
+            snprintf(message, size, "%s: must be positive, got %g", positive[i].key,
+                     s[positive[i].index]);
             return 1;
         }
     }
@@ -241,6 +262,12 @@ int rss6_cascade_configure(rss6_cascade_config *config, const double *s,
     config->filter_time_constant_s = s[S_FILTER_TC];
     config->filter_alpha = s[S_FILTER_TC] > 0.0 ? 1.0 - exp(-h / s[S_FILTER_TC]) : 1.0;
     config->lead_s = s[S_LEAD];
+    /* Static stiffness of the servo's P loop: torque per radian of position error. */
+    double stiffness_Nm_per_rad = s[S_P_GAIN] / 8.0 * s[S_SUPPLY] / s[S_PWM_FULL]
+                                  * s[S_EFFICIENCY] * s[S_GEAR_RATIO] * s[S_TORQUE_CONSTANT]
+                                  / s[S_RESISTANCE] * s[S_TICKS] / (2.0 * 3.14159265358979323846);
+    config->deflection_rad_per_Nm =
+        stiffness_Nm_per_rad > 0.0 ? s[S_DEFLECTION] / stiffness_Nm_per_rad : 0.0;
     config->recovery_tolerance_m = s[S_TOL_POSITION];
     config->recovery_tolerance_rad = s[S_TOL_ANGLE];
     const rss6_monitor_config monitor = {
@@ -258,7 +285,8 @@ int rss6_cascade_configure(rss6_cascade_config *config, const double *s,
                            size);
 }
 
-/* Goal crank angles of a pose. */
+/* Goal crank angles of a pose: IK plus the servo's static deflection under the expected
+ * torque u (the P loop needs that position error to deliver u). */
 static rss6_status crank_goal(const rss6_cascade_config *config, rss6_cascade *cascade,
                               const double pose[6], double goal_rad[6])
 {
@@ -266,7 +294,8 @@ static rss6_status crank_goal(const rss6_cascade_config *config, rss6_cascade *c
     rss6_status status = rss6_ik(&config->model, &cascade->data, pose, q);
     if (status == RSS6_OK) {
         for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-            goal_rad[leg] = q[RSS6_Q_LEG(leg, RSS6_JOINT_CRANK)];
+            goal_rad[leg] = q[RSS6_Q_LEG(leg, RSS6_JOINT_CRANK)]
+                            + config->deflection_rad_per_Nm * cascade->u_Nm[leg];
         }
     }
     return status;
@@ -283,7 +312,12 @@ rss6_status rss6_cascade_reset(const rss6_cascade_config *config, rss6_cascade *
     memcpy(cascade->hold_pose, start, sizeof cascade->hold_pose);
     memcpy(cascade->feasible_pose, start, sizeof cascade->feasible_pose);
     memcpy(cascade->measured_pose, start, sizeof cascade->measured_pose);
+    static const double AT_REST[6] = {0};
     rss6_status status = rss6_check_pose(&config->model, &cascade->data, start, NULL);
+    if (status == RSS6_OK) { /* the static load at the start pose */
+        status = rss6_expected_torques(&config->model, &cascade->data, start, AT_REST, AT_REST,
+                                       cascade->u_Nm, NULL);
+    }
     if (status == RSS6_OK) {
         status = crank_goal(config, cascade, start, cascade->goal_rad);
     }

@@ -34,7 +34,7 @@ typedef struct rss6_setting_spec {
 } rss6_setting_spec;
 
 /* Length of the settings array (checked against the table at compile time). */
-#define RSS6_CASCADE_N_SETTINGS 105
+#define RSS6_CASCADE_N_SETTINGS 113
 
 /* The table, terminated by an entry with key NULL, and the array length. */
 const rss6_setting_spec *rss6_cascade_settings_table(void);
@@ -49,6 +49,7 @@ typedef struct rss6_cascade_config {
     double filter_time_constant_s;     /* first-order low-pass on tau_actual and u; 0: off */
     double filter_alpha;               /* 1 - exp(-h / T), 1 when off */
     double lead_s;                     /* trajectory lead */
+    double deflection_rad_per_Nm;      /* goal offset per N m of expected torque (0: off) */
     double recovery_tolerance_m;
     double recovery_tolerance_rad;
     rss6_trajectory trajectory;
