@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("cosim.cmd_run", "run a scenario: DIR/summary.json, results.csv/.npy and PNG plots"),
     "compare": ("cosim.cmd_compare", "compare a result with a reference, per-signal tolerances"),
     "scenarios": ("cosim.cmd_scenarios", "list the committed scenarios, one line each"),
+    "analyse": ("cosim.analysis.cli", "stability of the servo and impedance loops: report.md, analysis.json, PNG figures"),
     "servo-emulator": ("rss6.servo_emulator", "emulate six MX-64 servos (Protocol 1.0) on a pseudo-terminal; prints its path"),
 }
 
