@@ -131,6 +131,7 @@ class Rss6Plant(Fmi2Slave):
         self.values = {base: np.asarray(value, dtype=float) for base, value in self.values.items()}
         self.units: dict[str, str] = {}
         self.output_names: list[tuple[str, int]] = []   # flat output index -> (base, index)
+        self.output_index: dict[str, dict[int, int]] = {"Real": {}, "Integer": {}}
         self.outputs_flat: list | None = None           # this step's outputs, built on demand
         self.inputs_changed: set[str] = set()
         self.plant = None
@@ -160,6 +161,7 @@ class Rss6Plant(Fmi2Slave):
                     else Fmi2Variability.continuous
             if causality == Fmi2Causality.output:
                 kwargs["getter"] = lambda k=len(self.output_names): self._output(k)
+                self.output_index[kind][len(self.vars)] = len(self.output_names)   # vr -> flat
                 self.output_names.append((base, index))
             else:
                 kwargs["getter"] = lambda b=base, i=index: self.values[b][i].item()
@@ -198,6 +200,26 @@ class Rss6Plant(Fmi2Slave):
             outputs = self.plant.outputs
             self.outputs_flat = [outputs[base][index].item() for base, index in self.output_names]
         return self.outputs_flat[flat_index]
+
+    def _fast_outputs(self, vrs, kind: str):
+        """This step's outputs by value reference if all vrs are outputs of ``kind``, else None.
+
+        pythonfmu's own getters call one Python getter per variable; a master reads ~50
+        outputs per step, so the plant's outputs are served from one flat list.
+        """
+        index = self.output_index.get(kind)
+        if self.plant is None or not all(vr in index for vr in vrs):
+            return None
+        self._output(0)
+        return [self.outputs_flat[index[vr]] for vr in vrs]
+
+    def get_real(self, vrs):
+        values = self._fast_outputs(vrs, "Real")
+        return super().get_real(vrs) if values is None else values
+
+    def get_integer(self, vrs):
+        values = self._fast_outputs(vrs, "Integer")
+        return super().get_integer(vrs) if values is None else values
 
     def _set(self, base: str, index: int, name: str, value) -> None:
         # Staged here and checked by the plant at the next fmi2DoStep: pythonfmu turns any
