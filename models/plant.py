@@ -506,6 +506,7 @@ class Rss6PlantSim:
         settings.timeIntegration.generalizedAlpha.spectralRadius = self.spectral_radius
         settings.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
         settings.timeIntegration.newton.useModifiedNewton = True
+        settings.timeIntegration.newton.modifiedNewtonContractivity = 0.1   # refresh the Jacobian sooner: fewer iterations
         settings.timeIntegration.newton.relativeTolerance = 1e-10
         settings.timeIntegration.newton.absoluteTolerance = 1e-12
         settings.timeIntegration.numberOfSteps = 1
