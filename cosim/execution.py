@@ -91,8 +91,18 @@ class _Binding:
         self.output_group: VariableGroup | None = None
         self.input_values: list = []
         self.output_values: list = []
+        self.outputs_stale = False  # stepped since its outputs were last read
+        self.sources: list[_Binding] = []  # bindings whose outputs feed this one
         self.step_wall_time_s = 0.0
         self.exchange_wall_time_s = 0.0
+
+    def refresh_outputs(self) -> None:
+        """Read the outputs if the slave stepped since they were last read."""
+        if self.outputs_stale:
+            started = wallclock.perf_counter()
+            self.output_values = self.slave.get(self.output_group)
+            self.exchange_wall_time_s += wallclock.perf_counter() - started
+            self.outputs_stale = False
 
     def output_index(self, variable: str) -> int:
         if variable not in self.output_names:
@@ -170,6 +180,8 @@ def _apply_inputs(binding: _Binding, t_s: float) -> None:
     faster slave is fed by a slower one."""
     if binding.input_group is None:
         return
+    for source in binding.sources:
+        source.refresh_outputs()
     values = _input_values(binding, t_s)
     if values != binding.input_values:
         started = wallclock.perf_counter()
@@ -254,6 +266,8 @@ class Execution:
         dst = self._drive(target, source)
         dst.input_sources.append(("link", src, src.output_index(src_variable),
                                   float(factor), float(offset)))
+        if src not in dst.sources:
+            dst.sources.append(src)
 
     def add_signal(self, target: str, functions: Sequence[Callable[[float], float]]) -> None:
         """Drive input `target` with the sum of `functions` of time (s), evaluated per step."""
@@ -300,11 +314,10 @@ class Execution:
             current = binding
             started = wallclock.perf_counter()
             binding.slave.do_step(start_time_s + t_s, dt_s)
-            stepped = wallclock.perf_counter()
-            binding.step_wall_time_s += stepped - started
-            if binding.output_group is not None:
-                binding.output_values = binding.slave.get(binding.output_group)
-                binding.exchange_wall_time_s += wallclock.perf_counter() - stepped
+            binding.step_wall_time_s += wallclock.perf_counter() - started
+            # outputs are read when a consumer or the recorder needs them, not after every
+            # step: a slave stepping faster than its readers is read only as often as they
+            binding.outputs_stale = binding.output_group is not None
 
         try:
             for binding in ordered:
@@ -327,6 +340,9 @@ class Execution:
             while tick < stop_tick:
                 record_now = tick % self._record_every == 0
                 if record_now:
+                    for binding in ordered:
+                        current = binding
+                        binding.refresh_outputs()
                     outputs = {b.name: b.output_values for b in ordered}
                 algorithm.do_tick(tick, h, ordered, step)
                 if record_now:
@@ -342,6 +358,9 @@ class Execution:
                         wallclock.sleep(-lateness)
                 if progress is not None and tick % progress_every == 0:
                     progress(tick, stop_tick)
+            for binding in ordered:
+                current = binding
+                binding.refresh_outputs()
             rows.append(self._row(start_time_s + tick * h, accessors,
                                   {b.name: b.output_values for b in ordered}))
             report.wall_time_s = wallclock.perf_counter() - wall_start
