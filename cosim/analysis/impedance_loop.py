@@ -187,10 +187,20 @@ def estimator_loop(motor: MotorConstants, servo: ServoConstants, axis: AxisImped
     d is ``measurement_periods``; the estimate is ``w = z^{-d} (1 − m P_aF) F / (1 + L)``.
     """
     servo_path = servo_as_seen_by_axis(motor, servo, axis, command_delay_s, period_s)
-    layer = impedance_filter(axis, period_s)
-    return -axis.task_inertia * (_periods_late(1, period_s) * layer[1, 0]
-                                 - _periods_late(measurement_periods, period_s)
-                                 * servo_path[1, 0] * layer[0, 0])
+    layer = impedance_filter(axis, period_s)          # one copy: w -> [c, α]
+    per_output = ct.append(_periods_late(measurement_periods, period_s) * servo_path[1, 0],
+                           _periods_late(1, period_s))
+    combine = ct.ss([], [], [], [[axis.task_inertia, -axis.task_inertia]], period_s)
+    return combine * per_output * layer
+
+
+def estimator_closed_loop(motor: MotorConstants, servo: ServoConstants, axis: AxisImpedance,
+                          command_delay_s: float, measurement_periods: int,
+                          period_s: float) -> ct.StateSpace:
+    """``1 / (1 + L)``: its poles are the loop's own (no duplicated filter modes)."""
+    unit = ct.ss([], [], [], [[1.0]], period_s)
+    return ct.feedback(unit, estimator_loop(motor, servo, axis, command_delay_s,
+                                            measurement_periods, period_s))
 
 
 def impedance_closed_loop(motor: MotorConstants, servo: ServoConstants, axis: AxisImpedance,
@@ -204,8 +214,9 @@ def impedance_closed_loop(motor: MotorConstants, servo: ServoConstants, axis: Ax
     servo_path = servo_as_seen_by_axis(motor, servo, axis, command_delay_s, period_s)
     layer = impedance_filter(axis, period_s)
     unit = ct.ss([], [], [], [[1.0]], period_s)
-    loop = estimator_loop(motor, servo, axis, command_delay_s, measurement_periods, period_s)
-    wrench_per_force = (ct.feedback(unit, loop) * _periods_late(measurement_periods, period_s)
+    wrench_per_force = (estimator_closed_loop(motor, servo, axis, command_delay_s,
+                                              measurement_periods, period_s)
+                        * _periods_late(measurement_periods, period_s)
                         * (unit - axis.task_inertia * servo_path[1, 1]))
     return servo_path[0, 0] * layer[0, 0] * wrench_per_force + servo_path[0, 1]
 

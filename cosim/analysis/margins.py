@@ -27,6 +27,8 @@ class PoleFigures:
     ----------
     damping_ratio : float
         Smallest damping ratio over all poles: ``>= 1`` means critically damped or better.
+    least_damped_natural_frequency_rad_s : float
+        Natural frequency of that least damped pole.
     dominant_natural_frequency_rad_s, dominant_damping_ratio : float
         Natural frequency and damping ratio of the dominant (slowest decaying) pole.
     dominant_pole : complex
@@ -36,6 +38,7 @@ class PoleFigures:
     """
 
     damping_ratio: float
+    least_damped_natural_frequency_rad_s: float
     dominant_natural_frequency_rad_s: float
     dominant_damping_ratio: float
     dominant_pole: complex
@@ -112,11 +115,27 @@ def pole_figures(sys: ct.LTI) -> PoleFigures:
     with np.errstate(invalid="ignore", divide="ignore"):
         damping = np.where(natural_frequency > 0.0, -s_poles.real / natural_frequency, -1.0)
     dominant = int(np.argmax(s_poles.real))
-    return PoleFigures(damping_ratio=float(np.min(damping)),
+    least = int(np.argmin(damping))
+    return PoleFigures(damping_ratio=float(damping[least]),
+                       least_damped_natural_frequency_rad_s=float(natural_frequency[least]),
                        dominant_natural_frequency_rad_s=float(natural_frequency[dominant]),
                        dominant_damping_ratio=float(damping[dominant]),
                        dominant_pole=complex(poles[dominant]),
                        stable=is_stable(sys))
+
+
+def pole_near(sys: ct.LTI, natural_frequency_rad_s: float) -> tuple[float, float]:
+    """Damping ratio and natural frequency of the pole whose natural frequency is nearest.
+
+    Finds a known mode (e.g. the designed impedance ``√(K/M)``) among a loop's poles.
+    """
+    _require_siso(sys, "pole_near")
+    poles = np.atleast_1d(sys.poles()).astype(complex)
+    if sys.isdtime(strict=True):
+        poles = np.log(poles[np.abs(poles) > DEADBEAT_POLE_RADIUS]) / sys.dt
+    magnitude = np.abs(poles)
+    nearest = int(np.argmin(np.abs(np.log(magnitude / natural_frequency_rad_s))))
+    return float(-poles[nearest].real / magnitude[nearest]), float(magnitude[nearest])
 
 
 def loop_margins(open_loop: ct.LTI) -> LoopMargins:

@@ -19,10 +19,11 @@ import numpy as np                   # noqa: E402
 from cosim.analysis.agreement import StepComparison                           # noqa: E402
 from cosim.analysis.impedance_loop import (AxisImpedance, BusDelays,          # noqa: E402
                                            axis_impedances, design_impedance_mass,
-                                           estimator_loop, impedance_closed_loop)
+                                           estimator_closed_loop, estimator_loop,
+                                           impedance_closed_loop)
 from cosim.analysis.inertia import LoadInertiaRange                           # noqa: E402
 from cosim.analysis.margins import (bandwidth_rad_s, is_stable, loop_margins,  # noqa: E402
-                                    pole_figures, with_delay)
+                                    pole_figures, pole_near, with_delay)
 from cosim.analysis.servo_loop import (design_servo_gains, servo_closed_loop,  # noqa: E402
                                        servo_open_loop, with_gain_registers)
 from models.mx64 import MotorConstants, ServoConstants                        # noqa: E402
@@ -98,9 +99,12 @@ def impedance_figures(robot: RobotParams, delays: BusDelays) -> dict:
     motor, servo = MotorConstants.from_robot(robot), ServoConstants.from_robot(robot)
     period_s = float(robot["bus.control_period_s"])
     axes = axis_impedances(robot, robot.home_pose)
-    rows = {key: [] for key in ("damping_ratio", "design_damping_ratio",
+    rows = {key: [] for key in ("damping_ratio", "least_damped_natural_frequency_rad_s",
+                                "impedance_mode_damping_ratio",
+                                "impedance_mode_natural_frequency_rad_s", "design_damping_ratio",
                                 "dominant_natural_frequency_rad_s", "gain_margin",
-                                "delay_limit_s", "stable", "task_inertia", "proposed_mass",
+                                "delay_limit_s", "delay_independent", "stable", "task_inertia",
+                                "proposed_mass",
                                 "proposed_damping", "bandwidth_rad_s")}
     for axis in axes:
         closed = impedance_closed_loop(motor, servo, axis, delays.command_s,
@@ -110,18 +114,31 @@ def impedance_figures(robot: RobotParams, delays: BusDelays) -> dict:
         rows["task_inertia"].append(axis.task_inertia)
         rows["design_damping_ratio"].append(
             axis.damping / (2.0 * math.sqrt(axis.stiffness * axis.mass)))
-        poles = pole_figures(closed)
+        poles = pole_figures(estimator_closed_loop(motor, servo, axis, delays.command_s,
+                                                   delays.measurement_periods, period_s))
         rows["damping_ratio"].append(poles.damping_ratio)
+        rows["least_damped_natural_frequency_rad_s"].append(
+            poles.least_damped_natural_frequency_rad_s)
         rows["dominant_natural_frequency_rad_s"].append(poles.dominant_natural_frequency_rad_s)
+        mode_zeta, mode_wn = pole_near(
+            estimator_closed_loop(motor, servo, axis, delays.command_s,
+                                  delays.measurement_periods, period_s),
+            math.sqrt(axis.stiffness / axis.mass))
+        rows["impedance_mode_damping_ratio"].append(mode_zeta)
+        rows["impedance_mode_natural_frequency_rad_s"].append(mode_wn)
         if stable:
             loop = estimator_loop(motor, servo, axis, delays.command_s,
                                   delays.measurement_periods, period_s)
-            rows["gain_margin"].append(_finite_or_none(loop_margins(loop).gain_margin))
+            margins = loop_margins(loop)
+            rows["gain_margin"].append(_finite_or_none(margins.gain_margin))
+            # |L| < 1 at every frequency: stable for any delay (small gain)
+            rows["delay_independent"].append(not math.isfinite(margins.gain_crossover_rad_s))
             rows["delay_limit_s"].append(_finite_or_none(
                 measurement_delay_limit_s(motor, servo, axis, delays, period_s)))
             rows["bandwidth_rad_s"].append(bandwidth_rad_s(closed))
         else:
             rows["gain_margin"].append(None)
+            rows["delay_independent"].append(False)
             rows["delay_limit_s"].append(0.0)
             rows["bandwidth_rad_s"].append(None)
         proposal = design_impedance_mass(motor, servo, axis, delays.command_s,
@@ -130,6 +147,7 @@ def impedance_figures(robot: RobotParams, delays: BusDelays) -> dict:
         rows["proposed_mass"].append(proposal.mass)
         rows["proposed_damping"].append(proposal.damping)
     return {"axes": list(AXES), "period_s": period_s,
+            "delay_scan_max_s": MAX_MEASUREMENT_PERIODS * period_s,
             "mass": [a.mass for a in axes], "damping": [a.damping for a in axes],
             "stiffness": [a.stiffness for a in axes],
             "bus_cycle_time_s": delays.cycle_s, "command_delay_s": delays.command_s,
@@ -307,17 +325,26 @@ def write_report(figures: dict, plots: list[tuple[str, str]], out_dir: Path) -> 
         f"{imp['period_s'] * 1e3:.0f} ms, bus cycle {imp['bus_cycle_time_s'] * 1e6:.0f} µs: "
         f"command delay {imp['command_delay_s'] * 1e3:.0f} ms, measurement delay "
         f"{imp['measurement_delay_s'] * 1e3:.0f} ms)", "",
-        "| axis | M | D | K | m (robot) | ζ design | ζ min (loop) | ω dominant rad/s | GM | "
-        "meas. delay limit s | proposed M |",
+        "ζ design = D / 2√(KM); impedance mode = the closed-loop pole nearest √(K/M); least "
+        "damped = the loop's least damped pole; GM = gain margin of the wrench-estimate loop; "
+        f"delay limit = largest measurement delay with a stable loop (scanned to "
+        f"{imp['delay_scan_max_s'] * 1e3:.0f} ms; 'any' = |L| < 1 everywhere, stable for "
+        "every delay).", "",
+        "| axis | M | D | K | m (robot) | ζ design | impedance mode ζ @ rad/s | least damped ζ @ "
+        "rad/s | GM | delay limit s | proposed M |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for j, name in enumerate(imp["axes"]):
         lines.append(
             f"| {name} | {imp['mass'][j]:.4g} | {imp['damping'][j]:.4g} | "
             f"{imp['stiffness'][j]:.4g} | {imp['task_inertia'][j]:.4g} | "
-            f"{imp['design_damping_ratio'][j]:.3f} | {imp['damping_ratio'][j]:.3f} | "
-            f"{imp['dominant_natural_frequency_rad_s'][j]:.3g} | {fmt(imp['gain_margin'][j])} | "
-            f"{fmt(imp['delay_limit_s'][j])} | {imp['proposed_mass'][j]:.4g} |")
+            f"{imp['design_damping_ratio'][j]:.3f} | "
+            f"{imp['impedance_mode_damping_ratio'][j]:.3f} @ "
+            f"{imp['impedance_mode_natural_frequency_rad_s'][j]:.3g} | "
+            f"{imp['damping_ratio'][j]:.3f} @ {imp['least_damped_natural_frequency_rad_s'][j]:.3g} | "
+            f"{fmt(imp['gain_margin'][j])} | "
+            f"{'any' if imp['delay_independent'][j] else fmt(imp['delay_limit_s'][j])} | "
+            f"{imp['proposed_mass'][j]:.4g} |")
     lines += ["", "## Agreement with simulation", ""]
     for name in ("servo", "impedance"):
         part = agree[name]

@@ -1,0 +1,134 @@
+"""Impedance loop model: closed forms, cross-checks, physics, agreement with co-simulation."""
+import dataclasses
+import math
+
+import control as ct
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from cosim.analysis import AnalysisError
+from cosim.analysis.agreement import impedance_step_agreement
+from cosim.analysis.impedance_loop import (axis_impedances, bus_delays, design_impedance_mass,
+                                           estimator_loop, impedance_closed_loop, lift,
+                                           simulate_impedance_response)
+from cosim.analysis.margins import is_stable, loop_margins
+from models.mx64 import MotorConstants, ServoConstants
+from models.params import load_robot
+
+OLD_MASS = [2.0, 2.0, 2.0, 0.02, 0.02, 0.02]
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+@pytest.fixture(scope="module")
+def setup(robot):
+    motor, servo = MotorConstants.from_robot(robot), ServoConstants.from_robot(robot)
+    return motor, servo, bus_delays(robot), float(robot["bus.control_period_s"])
+
+
+def test_static_compliance_is_one_over_k_on_every_axis(robot, setup):
+    motor, servo, delays, period = setup
+    for axis in axis_impedances(robot, robot.home_pose):
+        closed = impedance_closed_loop(motor, servo, axis, delays.command_s,
+                                       delays.measurement_periods, period)
+        # The servo integrates its error away and the estimate's acceleration terms vanish.
+        assert_allclose(np.real(closed.dcgain()) * axis.stiffness, 1.0, rtol=1e-6)
+
+
+def test_stepped_simulation_equals_the_transfer_function(robot, setup):
+    motor, servo, delays, period = setup
+    axis = axis_impedances(robot, robot.home_pose)[0]
+    time = np.arange(0.0, 0.8, period)
+    force = np.where(time >= 0.1, 5.0, 0.0) + np.sin(7.0 * time)
+    closed = impedance_closed_loop(motor, servo, axis, delays.command_s,
+                                   delays.measurement_periods, period)
+    expected = np.squeeze(ct.forced_response(closed, time, force).outputs)
+    stepped = simulate_impedance_response(motor, servo, axis, delays.command_s,
+                                          delays.measurement_periods, period, force, 0)
+    assert_allclose(stepped, expected, atol=1e-9 * np.max(np.abs(expected)))
+
+
+def test_lifted_system_samples_the_held_response():
+    fast = ct.c2d(ct.tf([30.0], [1.0, 4.0, 30.0]), 1e-3)
+    held_input = np.repeat(np.random.default_rng(1).normal(size=40), 2)
+    fast_out = np.squeeze(ct.forced_response(fast, np.arange(80) * 1e-3, held_input).outputs)
+    slow_out = np.squeeze(ct.forced_response(lift(fast, 2), np.arange(40) * 2e-3,
+                                             held_input[::2]).outputs)
+    assert_allclose(slow_out, fast_out[::2], atol=1e-12)
+
+
+def test_more_desired_mass_gives_more_gain_margin(robot, setup):
+    motor, servo, delays, period = setup
+    axis = axis_impedances(robot, robot.home_pose)[0]
+    margins = []
+    for factor in (1.0, 1.5, 2.0):
+        heavier = dataclasses.replace(axis, mass=axis.mass * factor,
+                                      damping=axis.damping * math.sqrt(factor))
+        margins.append(loop_margins(estimator_loop(motor, servo, heavier, delays.command_s,
+                                                   delays.measurement_periods,
+                                                   period)).gain_margin)
+    assert margins[0] < margins[1] < margins[2]
+
+
+def test_former_masses_lose_the_z_axis_and_the_parameter_file_meets_the_design(robot, setup):
+    motor, servo, delays, period = setup
+    old = axis_impedances(load_robot(overrides={"controller.impedance.mass": OLD_MASS}),
+                          robot.home_pose)[2]
+    assert old.mass < old.task_inertia
+    assert not is_stable(impedance_closed_loop(motor, servo, old, delays.command_s,
+                                               delays.measurement_periods, period))
+    for axis in axis_impedances(robot, robot.home_pose):
+        assert axis.damping / (2.0 * math.sqrt(axis.stiffness * axis.mass)) >= 1.0 - 1e-3
+        loop = estimator_loop(motor, servo, axis, delays.command_s, delays.measurement_periods,
+                              period)
+        assert loop_margins(loop).gain_margin >= 3.0
+
+
+def test_design_raises_the_former_z_mass_above_the_robot_inertia(robot, setup):
+    motor, servo, delays, period = setup
+    old = axis_impedances(load_robot(overrides={"controller.impedance.mass": OLD_MASS}),
+                          robot.home_pose)[2]
+    designed = design_impedance_mass(motor, servo, old, delays.command_s,
+                                     delays.measurement_periods, period, 3.0)
+    assert designed.mass > 2.0 * old.task_inertia
+    assert_allclose(designed.damping, 2.0 * math.sqrt(designed.stiffness * designed.mass))
+    assert designed.stiffness == old.stiffness
+
+
+def test_loop_gain_below_one_means_stable_for_any_measurement_delay(robot, setup):
+    motor, servo, delays, period = setup
+    axis = axis_impedances(robot, robot.home_pose)[0]
+    loop = estimator_loop(motor, servo, axis, delays.command_s, delays.measurement_periods,
+                          period)
+    assert math.isnan(loop_margins(loop).gain_crossover_rad_s)     # |L| < 1 everywhere
+    assert is_stable(impedance_closed_loop(motor, servo, axis, delays.command_s, 20, period))
+
+
+def test_slow_bus_costs_a_measurement_period():
+    fast = bus_delays(load_robot())
+    slow = bus_delays(load_robot(overrides={"bus.baud_rate_bps": 1000000,
+                                            "bus.read_mode": "read"}))
+    assert fast.cycle_s < slow.cycle_s
+    assert fast.measurement_periods == 1
+    assert slow.measurement_periods == math.ceil(slow.cycle_s / 0.002)
+
+
+def test_bad_inputs_raise_named_errors(robot, setup):
+    motor, servo, delays, period = setup
+    axis = axis_impedances(robot, robot.home_pose)[0]
+    with pytest.raises(AnalysisError, match="delay_s"):
+        impedance_closed_loop(motor, servo, axis, 0.0, 1, period)
+    with pytest.raises(AnalysisError, match="whole number"):
+        impedance_closed_loop(motor, servo, axis, delays.command_s, 1, 0.0025)
+    with pytest.raises(AnalysisError, match="damping_ratio"):
+        design_impedance_mass(motor, servo, axis, delays.command_s, 1, period, 3.0,
+                              damping_ratio=0.5)
+
+
+def test_impedance_step_prediction_agrees_with_the_co_simulation(robot, tmp_path):
+    comparison = impedance_step_agreement(robot, tmp_path)
+    assert comparison.passed, comparison.figures()
