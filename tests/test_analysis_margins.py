@@ -92,3 +92,11 @@ def test_bad_inputs_raise_named_errors():
         bandwidth_rad_s(ct.tf([1.0], [1.0, 1.0]), drop_dB=3.0)
     with pytest.raises(AnalysisError, match="delay_s"):
         with_delay(ct.tf([1.0], [1.0, 1.0]), -1.0)
+
+
+def test_discrete_gain_margin_is_the_gain_where_stability_is_lost():
+    loop = ct.c2d(ct.tf([30.0], [0.02, 1.0, 0.0]), 1e-3) * ct.tf([1.0], [1.0, 0.0, 0.0], 1e-3)
+    margin = loop_margins(loop).gain_margin
+    assert 1.0 < margin < math.inf
+    assert is_stable(ct.feedback(0.99 * margin * loop, 1))
+    assert not is_stable(ct.feedback(1.01 * margin * loop, 1))
