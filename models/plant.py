@@ -262,10 +262,6 @@ def projected_wrench(robot: RobotParams, pose: np.ndarray, g_u: np.ndarray, body
 
 # ---------------------------------------------------------------- variables
 
-def _names(base: str, count: int) -> list[str]:
-    return [f"{base}[{k}]" for k in range(1, count + 1)]
-
-
 # name -> (size, is_integer)
 INPUTS: dict[str, tuple[int, bool]] = {
     "dxl_goal_position": (N_LEGS, True), "ext_force": (3, False), "ext_torque": (3, False),
