@@ -240,11 +240,12 @@ class FmuSlave(Slave):
 
     def end(self):
         fmu, self._fmu = self._fmu, None
-        # An instance whose step failed is left allocated: pythonfmu 0.7.0 corrupts the heap
-        # when an instance is freed after its Python raised. The shared library stays loaded
-        # for the same reason (objects it created may outlive the instance).
+        # An instance whose step failed is left allocated and loaded: pythonfmu 0.7.0
+        # corrupts the heap when an instance is freed after its Python raised. Others are
+        # freed and unloaded now, while the interpreter is alive (pythonfmu's library
+        # tears down Python objects when it is unloaded; at process exit that is too late).
         if fmu is not None and not self._failed:
-            for call in (fmu.terminate, lambda: fmu.fmi2FreeInstance(fmu.component)):
+            for call in (fmu.terminate, fmu.freeInstance):
                 try:
                     call()
                 except Exception:  # noqa: BLE001 - an FMU in error may refuse both
