@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy import extract
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy import calloc, free
@@ -148,29 +149,14 @@ def test_waypoint_file_is_an_fmu_parameter(tmp_path):
     assert result["pose_cmd[1]"][-1] == pytest.approx(0.005, abs=1e-15)
 
 
-def run_logged(**kwargs):
-    messages = []
+def instantiate(messages, start_values=None, initialize=True):
+    """An FMU2Slave whose log messages go to `messages`; start values set by name.
 
-    def logger(component, instance, status, category, message):
-        messages.append(message.decode())
-
-    with pytest.raises(Exception):
-        simulate_fmu(str(FMU), stop_time=0.01, step_size=PERIOD_S, logger=logger, **kwargs)
-    return " ".join(messages)
-
-
-@pytest.mark.parametrize("name, value", [("controller.impedance.mass[2]", -1.0),
-                                         ("controller.impedance.damping[5]", -0.1),
-                                         ("controller.monitor.collision_window", 0.001),
-                                         ("controller.trajectory.kind", "spiral")])
-def test_bad_parameters_fail_initialisation_with_a_named_message(name, value):
-    log = run_logged(start_values={name: value})
-    assert name in log
-
-
-def instantiate(messages):
-    """A stepping FMU2Slave whose log messages go to `messages`."""
+    Own callbacks, not simulate_fmu(logger=...): fmpy's logger proxy is process-wide and
+    would keep calling this test's logger after it is gone.
+    """
     description = read_model_description(str(FMU))
+    variables = {v.name: v for v in description.modelVariables}
 
     def log(component, instance, status, category, message):
         messages.append(message.decode())
@@ -184,17 +170,36 @@ def instantiate(messages):
                       instanceName="controller")
     slave.instantiate(callbacks=callbacks, loggingOn=True)
     slave.keep_alive = (callbacks, log)
+    slave.vrs = {name: v.valueReference for name, v in variables.items()}
     slave.setupExperiment(startTime=0.0)
-    slave.enterInitializationMode()
-    slave.exitInitializationMode()
-    slave.vrs = {v.name: v.valueReference for v in description.modelVariables}
+    for name, value in (start_values or {}).items():
+        setter = {"Real": slave.setReal, "Integer": slave.setInteger,
+                  "String": slave.setString}[variables[name].type]
+        setter([variables[name].valueReference], [value])
+    if initialize:
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
     return slave
+
+
+@pytest.mark.parametrize("name, value", [("controller.impedance.mass[2]", -1.0),
+                                         ("controller.impedance.damping[5]", -0.1),
+                                         ("controller.monitor.collision_window", 0.001),
+                                         ("controller.trajectory.kind", "spiral")])
+def test_bad_parameters_fail_initialisation_with_a_named_message(name, value):
+    messages = []
+    slave = instantiate(messages, {name: value}, initialize=False)
+    slave.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        slave.exitInitializationMode()
+    slave.freeInstance()
+    assert name in " ".join(messages)
 
 
 def test_step_size_must_be_a_multiple_of_the_control_period():
     messages = []
     slave = instantiate(messages)
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException):
         slave.doStep(0.0, 1.5 * PERIOD_S)
     assert "not a whole multiple of bus.control_period_s" in " ".join(messages)
     slave.freeInstance()
@@ -209,7 +214,7 @@ def test_nonfinite_input_faults_holds_and_is_logged():
     slave.doStep(0.0, PERIOD_S)
     goal = slave.getReal([vrs[n] for n in names("goal_position")])
     slave.setReal([vrs["current[4]"]], [math.nan])
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException):
         slave.doStep(PERIOD_S, PERIOD_S)
     assert slave.getInteger([vrs["mode"]]) == [Mode.FAULT]
     assert slave.getReal([vrs[n] for n in names("goal_position")]) == goal
