@@ -232,10 +232,6 @@ class Execution:
         self._bindings[slave.name] = _Binding(slave, int(step_multiple))
         self._parameters[slave.name] = dict(parameters or {})
 
-    def slave(self, name: str) -> Slave:
-        """The slave called `name`."""
-        return self._binding(name).slave
-
     def _binding(self, name: str) -> _Binding:
         if name not in self._bindings:
             raise KeyError(f"no component {name!r}; components: {', '.join(self._bindings)}")

@@ -51,7 +51,6 @@ class VariableGroup:
     def __init__(self, variables: Sequence[VariableInfo]):
         ordered = sorted(variables, key=lambda v: VARIABLE_TYPES.index(v.type))
         self.names = tuple(v.name for v in ordered)
-        self.types = tuple(v.type for v in ordered)
         self.slices: dict[str, slice] = {}
         self.value_references: dict[str, list[int]] = {}
         start = 0
