@@ -208,7 +208,7 @@ class Execution:
     >>> ex.record(["b.u"])
     >>> report = ex.run(stop_tick=4)
     >>> report.results["b.u"].tolist()
-    [0.0, 1.0, 1.0, 1.0, 1.0]
+    [1.0, 1.0, 1.0, 1.0, 1.0]
     """
 
     def __init__(self, base_step_s: float):

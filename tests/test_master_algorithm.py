@@ -178,3 +178,11 @@ def test_zero_initial_outputs_as_fmpy_ssp_does():
 
     assert_allclose(run("zero")["b.y"], [0.0, 0.0, 7.0])
     assert_allclose(run("initialised")["b.y"], [0.0, 7.0, 7.0])
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    import cosim.execution
+
+    assert doctest.testmod(cosim.execution).failed == 0
