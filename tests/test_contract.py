@@ -72,3 +72,15 @@ def test_a_connected_variable_the_contract_does_not_cover_is_checked_too(stubs, 
 def test_unit_spellings():
     assert canonical_unit("N·m") == canonical_unit("N m") == canonical_unit("Nm") == "N.m"
     assert canonical_unit("") is None
+
+
+def test_the_trivial_fmu_is_refused_as_a_bus(stubs, scenario):
+    from rss6.paths import FMU_BUILD_DIR
+
+    with pytest.raises(ContractError) as caught:
+        run_scenario(scenario, swaps=dict(stubs, bus=FMU_BUILD_DIR / "Trivial.fmu"))
+    problems = [p for p in caught.value.problems if p.startswith("bus (Trivial.fmu): missing")]
+    assert len(problems) == len(CONTRACTS["bus"])
+    # and the wiring: every connection end at the bus is named too
+    assert any("connection bus.position[1] -> controller.position[1]: no variable position[1]" in p
+               for p in caught.value.problems)
