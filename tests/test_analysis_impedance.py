@@ -9,10 +9,11 @@ from numpy.testing import assert_allclose
 
 from cosim.analysis import AnalysisError
 from cosim.analysis.agreement import impedance_step_agreement
-from cosim.analysis.impedance_loop import (axis_impedances, bus_delays, design_impedance_mass,
-                                           estimator_loop, impedance_closed_loop, lift,
+from cosim.analysis.impedance_loop import (axis_impedances, bus_delays, design_impedance,
+                                           estimator_closed_loop, estimator_loop,
+                                           impedance_closed_loop, lift,
                                            simulate_impedance_response)
-from cosim.analysis.margins import is_stable, loop_margins
+from cosim.analysis.margins import is_stable, loop_margins, pole_near
 from models.mx64 import MotorConstants, ServoConstants
 from models.params import load_robot
 
@@ -86,17 +87,24 @@ def test_former_masses_lose_the_z_axis_and_the_parameter_file_meets_the_design(r
         loop = estimator_loop(motor, servo, axis, delays.command_s, delays.measurement_periods,
                               period)
         assert loop_margins(loop).gain_margin >= 3.0
+        closed = estimator_closed_loop(motor, servo, axis, delays.command_s,
+                                       delays.measurement_periods, period)
+        assert pole_near(closed, math.sqrt(axis.stiffness / axis.mass))[0] >= 1.0 - 1e-3
 
 
 def test_design_raises_the_former_z_mass_above_the_robot_inertia(robot, setup):
     motor, servo, delays, period = setup
     old = axis_impedances(load_robot(overrides={"controller.impedance.mass": OLD_MASS}),
                           robot.home_pose)[2]
-    designed = design_impedance_mass(motor, servo, old, delays.command_s,
+    designed = design_impedance(motor, servo, old, delays.command_s,
                                      delays.measurement_periods, period, 3.0)
     assert designed.mass > 2.0 * old.task_inertia
-    assert_allclose(designed.damping, 2.0 * math.sqrt(designed.stiffness * designed.mass))
+    assert designed.damping >= 2.0 * math.sqrt(designed.stiffness * designed.mass)
     assert designed.stiffness == old.stiffness
+    closed = estimator_closed_loop(motor, servo, designed, delays.command_s,
+                                   delays.measurement_periods, period)
+    mode_damping, _ = pole_near(closed, math.sqrt(designed.stiffness / designed.mass))
+    assert mode_damping >= 1.0 - 1e-6
 
 
 def test_loop_gain_below_one_means_stable_for_any_measurement_delay(robot, setup):
@@ -124,9 +132,9 @@ def test_bad_inputs_raise_named_errors(robot, setup):
         impedance_closed_loop(motor, servo, axis, 0.0, 1, period)
     with pytest.raises(AnalysisError, match="whole number"):
         impedance_closed_loop(motor, servo, axis, delays.command_s, 1, 0.0025)
-    with pytest.raises(AnalysisError, match="damping_ratio"):
-        design_impedance_mass(motor, servo, axis, delays.command_s, 1, period, 3.0,
-                              damping_ratio=0.5)
+    with pytest.raises(AnalysisError, match="design_impedance"):
+        design_impedance(motor, servo, axis, delays.command_s, 1, period, 1e6,
+                         mass_factors=np.array([1.0, 2.0]))
 
 
 def test_impedance_step_prediction_agrees_with_the_co_simulation(robot, tmp_path):

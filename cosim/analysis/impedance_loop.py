@@ -36,7 +36,7 @@ import control as ct
 import numpy as np
 
 from cosim.analysis import AnalysisError
-from cosim.analysis.margins import is_stable, loop_margins, with_delay
+from cosim.analysis.margins import is_stable, loop_margins, pole_near, with_delay
 from models.mx64 import MotorConstants, ServoConstants
 from cosim.analysis.inertia import task_axis_inertias
 from models.params import RobotParams
@@ -274,38 +274,47 @@ def impedance_delay_limit_s(motor: MotorConstants, servo: ServoConstants, axis: 
     return math.inf
 
 
-def design_impedance_mass(motor: MotorConstants, servo: ServoConstants, axis: AxisImpedance,
-                          command_delay_s: float, measurement_periods: int, period_s: float,
-                          gain_margin_target: float, damping_ratio: float = 1.0,
-                          mass_factors: np.ndarray = np.arange(1.0, 6.01, 0.25)
-                          ) -> AxisImpedance:
-    """The smallest desired mass (a factor on the axis' M) whose loop has the gain margin.
+def design_impedance(motor: MotorConstants, servo: ServoConstants, axis: AxisImpedance,
+                     command_delay_s: float, measurement_periods: int, period_s: float,
+                     gain_margin_target: float,
+                     mass_factors: np.ndarray = np.arange(1.0, 6.01, 0.25),
+                     damping_ratios: np.ndarray = np.arange(1.0, 2.001, 0.05)
+                     ) -> AxisImpedance:
+    """The smallest desired mass, then the smallest damping, that make the loop behave.
 
-    K is kept (the static compliance is the user's choice); D follows M so that the
-    desired impedance has ``D / (2 √(K M)) = damping_ratio`` (1: critically damped, as the
-    paper requires, and the fastest without overshoot). The estimator's loop gain at high
-    frequency is about m / M (the real acceleration no longer follows the assumed one), so M
-    must exceed the robot's own task inertia m by the margin.
+    K is kept (the static compliance is the user's choice). For each mass (a factor on the
+    axis' M, smallest first) the design damping ratio ``D / (2 √(K M))`` is raised from 1
+    until the closed loop's impedance mode (the pole nearest ``√(K/M)``) is critically
+    damped or better, as the paper requires; the first mass whose loop then has
+    ``gain_margin_target`` is returned. The estimator's loop gain at high frequency is
+    about m / M (the real acceleration no longer follows the assumed one), so M must
+    exceed the robot's own task inertia m by the margin.
 
     Raises
     ------
     AnalysisError
-        If no factor in ``mass_factors`` reaches ``gain_margin_target``.
+        If no mass and damping in the grids meet both requirements.
     """
-    if damping_ratio < 1.0:
-        raise AnalysisError(f"design_impedance_mass: damping_ratio must be >= 1, got "
-                            f"{damping_ratio}")
     for factor in mass_factors:
         mass = axis.mass * float(factor)
-        candidate = dataclasses.replace(
-            axis, mass=mass, damping=damping_ratio * 2.0 * math.sqrt(axis.stiffness * mass))
-        closed = impedance_closed_loop(motor, servo, candidate, command_delay_s,
-                                       measurement_periods, period_s)
-        if not is_stable(closed):
+        for zeta in damping_ratios:
+            candidate = dataclasses.replace(
+                axis, mass=mass, damping=float(zeta) * 2.0 * math.sqrt(axis.stiffness * mass))
+            loop_closed = estimator_closed_loop(motor, servo, candidate, command_delay_s,
+                                                measurement_periods, period_s)
+            if not is_stable(loop_closed):
+                break
+            mode_damping, _ = pole_near(loop_closed, math.sqrt(axis.stiffness / mass))
+            if mode_damping >= 1.0 - 1e-6:
+                break
+        else:
+            continue
+        if not is_stable(loop_closed):
             continue
         loop = estimator_loop(motor, servo, candidate, command_delay_s, measurement_periods,
                               period_s)
         if loop_margins(loop).gain_margin >= gain_margin_target:
             return candidate
-    raise AnalysisError(f"design_impedance_mass: no mass up to {mass_factors[-1]} x "
-                        f"{axis.mass} reaches a gain margin of {gain_margin_target}")
+    raise AnalysisError(f"design_impedance: no mass up to {mass_factors[-1]} x {axis.mass} "
+                        f"and damping ratio up to {damping_ratios[-1]} give a critically "
+                        f"damped impedance mode with a gain margin of {gain_margin_target}")

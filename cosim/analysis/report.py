@@ -18,7 +18,7 @@ import numpy as np                   # noqa: E402
 
 from cosim.analysis.agreement import StepComparison                           # noqa: E402
 from cosim.analysis.impedance_loop import (AxisImpedance, BusDelays,          # noqa: E402
-                                           axis_impedances, design_impedance_mass,
+                                           axis_impedances, design_impedance,
                                            estimator_closed_loop, estimator_loop,
                                            impedance_closed_loop)
 from cosim.analysis.inertia import LoadInertiaRange                           # noqa: E402
@@ -141,7 +141,7 @@ def impedance_figures(robot: RobotParams, delays: BusDelays) -> dict:
             rows["delay_independent"].append(False)
             rows["delay_limit_s"].append(0.0)
             rows["bandwidth_rad_s"].append(None)
-        proposal = design_impedance_mass(motor, servo, axis, delays.command_s,
+        proposal = design_impedance(motor, servo, axis, delays.command_s,
                                          delays.measurement_periods, period_s,
                                          IMPEDANCE_GAIN_MARGIN_TARGET)
         rows["proposed_mass"].append(proposal.mass)
