@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from cosim.sweep.report import agreement_share
-from cosim.sweep.stability import (POSE_SIGNALS, SETTLE_BAND_M, controller_overrides,
-                                   impedance_axes, predicted_stable, settled_spread)
+from cosim.sweep.stability import (POSE_SIGNALS, WRENCH_SIGNALS, WRENCH_STD_N,
+                                   controller_overrides, impedance_axes, predicted_stable,
+                                   settled_spread, settled_wrench_std)
 from models.params import load_robot
 
 MASS_X = "controller.controller.impedance.mass[1]"
@@ -28,10 +29,12 @@ def test_controller_parameters_become_robot_overrides():
 
 def pose_results(x_m):
     time_s = np.linspace(0.0, 1.0, x_m.size)
-    results = np.zeros(x_m.size, dtype=[("time", float)] + [(n, float) for n in POSE_SIGNALS])
+    names = POSE_SIGNALS + WRENCH_SIGNALS
+    results = np.zeros(x_m.size, dtype=[("time", float)] + [(n, float) for n in names])
     results["time"] = time_s
     results["plant.pose[1]"] = x_m
     results["plant.pose[3]"] = 0.25
+    results["controller.wrench_est[1]"] = 500.0 * x_m     # a stiff spring's estimate
     return results
 
 
@@ -39,9 +42,11 @@ def test_settled_spread_tells_decay_from_growth():
     t = np.linspace(0.0, 1.0, 501)
     decaying = 0.01 * (1 - np.exp(-8 * t) * np.cos(40 * t))
     growing = 0.001 * np.exp(3 * t) * np.sin(40 * t)
-    assert settled_spread(pose_results(decaying))[0] < SETTLE_BAND_M
-    assert settled_spread(pose_results(growing))[0] > SETTLE_BAND_M
+    assert settled_spread(pose_results(decaying))[0] < 1e-3
+    assert settled_spread(pose_results(growing))[0] > 1e-3
     assert np.all(settled_spread(pose_results(growing))[1:] == 0.0)
+    assert settled_wrench_std(pose_results(decaying))[0] < WRENCH_STD_N
+    assert settled_wrench_std(pose_results(growing))[0] > WRENCH_STD_N
     with pytest.raises(KeyError, match="plant.pose"):
         settled_spread(pose_results(decaying)[["time", "plant.pose[1]"]])
 

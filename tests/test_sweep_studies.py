@@ -11,7 +11,7 @@ STUDIES = REPO_ROOT / "studies"
 
 
 @pytest.mark.parametrize("name, runs", [("mismatch_wrench", 100), ("faults_collision", 100),
-                                        ("stability_map", 42)])
+                                        ("stability_map", 36)])
 def test_committed_study_is_runnable(name, runs):
     study = load_study(STUDIES / f"{name}.toml")
     assert study.name == name

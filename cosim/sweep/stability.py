@@ -2,7 +2,7 @@
 analysis's prediction for the same parameters, side by side.
 
 :func:`impedance_stability` runs the scenario (a sustained push that puts the controller in
-COMPLIANT mode), judges from the recorded platform pose whether the motion settled on the axes
+COMPLIANT mode), judges from the recorded wrench estimate whether the loop settled on the axes
 whose impedance the run varies, and asks :mod:`cosim.analysis.impedance_loop` whether the
 impedance loop of those axes is stable with the run's controller parameters. The study then reports how often the two agree.
 """
@@ -21,10 +21,12 @@ from .engine import run_scenario
 
 CONTROLLER_PREFIX = "controller."
 IMPEDANCE_PREFIX = "controller.impedance."
-SETTLE_WINDOW_FRACTION = 0.25       # over the last quarter of the run, each judged axis ...
-SETTLE_BAND_M = 1e-3                # ... stays within this peak-to-peak (positions)
-SETTLE_BAND_RAD = 1e-2              # ... or this (angles)
+SETTLE_WINDOW_FRACTION = 0.25       # over the last quarter of the run, the wrench estimate
+WRENCH_STD_N = 1.0                  # of each judged axis has a standard deviation below this
+WRENCH_STD_NM = 0.1                 # (forces; settled runs show about 0.3 N from current
+                                    # quantisation, oscillating ones several N) or this
 POSE_SIGNALS = [f"plant.pose[{i}]" for i in range(1, 7)]
+WRENCH_SIGNALS = [f"controller.wrench_est[{i}]" for i in range(1, 7)]
 _INDEXED = re.compile(r"^(?P<key>[^\[\]]+)\[(?P<index>\d+)\]$")
 
 
@@ -82,16 +84,28 @@ def predicted_stable(sets: Mapping[str, str]) -> bool:
                for i in impedance_axes(sets))
 
 
-def settled_spread(results: np.ndarray) -> np.ndarray:
-    """Peak-to-peak of each pose coordinate (m, m, m, rad, rad, rad) over the last
-    :data:`SETTLE_WINDOW_FRACTION` of the run, shape (6,)."""
-    missing = [name for name in POSE_SIGNALS if name not in results.dtype.names]
+def settled_window(results: np.ndarray, names: list[str]) -> np.ndarray:
+    """The signals ``names`` over the last :data:`SETTLE_WINDOW_FRACTION` of the run, one
+    column each."""
+    missing = [name for name in names if name not in results.dtype.names]
     if missing:
         raise KeyError(f"the stability outcome needs the recorded signals {missing}")
     time_s = results["time"]
     window = time_s >= time_s[-1] - SETTLE_WINDOW_FRACTION * (time_s[-1] - time_s[0])
-    pose = np.column_stack([results[name][window] for name in POSE_SIGNALS])
+    return np.column_stack([results[name][window].astype(float) for name in names])
+
+
+def settled_spread(results: np.ndarray) -> np.ndarray:
+    """Peak-to-peak of each pose coordinate (m, m, m, rad, rad, rad) over the settling
+    window, shape (6,)."""
+    pose = settled_window(results, POSE_SIGNALS)
     return pose.max(axis=0) - pose.min(axis=0)
+
+
+def settled_wrench_std(results: np.ndarray) -> np.ndarray:
+    """Standard deviation of each wrench-estimate entry (N, N, N, N m, N m, N m) over the
+    settling window, shape (6,): an oscillating loop shows in the estimate first."""
+    return settled_window(results, WRENCH_SIGNALS).std(axis=0)
 
 
 def impedance_stability(scenario: Path, sets: Mapping[str, str],
@@ -102,19 +116,22 @@ def impedance_stability(scenario: Path, sets: Mapping[str, str],
     -------
     dict
         The master's summary (without plot paths), plus ``stable`` (on every axis of
-        :func:`impedance_axes` the platform settled: peak-to-peak below
-        :data:`SETTLE_BAND_M` or :data:`SETTLE_BAND_RAD` over the last quarter of the run),
-        ``settle_band_mm`` (largest such position spread), ``settle_band_mrad`` (angle) and
+        :func:`impedance_axes`, over the last quarter of the run, the wrench estimate's
+        standard deviation stayed below :data:`WRENCH_STD_N` or :data:`WRENCH_STD_NM`: an
+        oscillating or diverging loop shows there, a slow but steady approach to F/K does
+        not), ``wrench_std_N`` (largest force deviation), ``settle_band_mm`` and
+        ``settle_band_mrad`` (largest position and angle peak-to-peak, for the plots) and
         ``predicted_stable`` (:func:`predicted_stable`).
     """
     with tempfile.TemporaryDirectory(prefix="rss6-stability-") as scratch:
         summary = dict(run_scenario(scenario, sets, swaps, out_dir=Path(scratch)))
         results = np.load(Path(scratch) / "results.npy")
     summary.pop("plots", None)
-    spread = settled_spread(results)
+    spread, wrench_std = settled_spread(results), settled_wrench_std(results)
     axes = impedance_axes(sets)
-    limits = np.array([SETTLE_BAND_M] * 3 + [SETTLE_BAND_RAD] * 3)
-    return {**summary, "stable": bool(np.all(spread[axes] < limits[axes])),
+    wrench_limits = np.array([WRENCH_STD_N] * 3 + [WRENCH_STD_NM] * 3)
+    return {**summary, "stable": bool(np.all(wrench_std[axes] < wrench_limits[axes])),
             "settle_band_mm": 1e3 * float(spread[:3].max()),
             "settle_band_mrad": 1e3 * float(spread[3:].max()),
+            "wrench_std_N": float(wrench_std[:3].max()),
             "predicted_stable": predicted_stable(sets)}
