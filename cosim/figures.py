@@ -157,18 +157,25 @@ FIGURES: dict[str, Callable[..., dict]] = {
 def compute_figures(options: Mapping[str, object], results: np.ndarray) -> dict:
     """Figures of kind ``options["kind"]`` with the other options; ``{}`` without a kind.
 
+    ``also = ["id_check", ...]`` adds those kinds' figures too (given only ``settle_s``);
+    they are reported, their verdict is ``<kind>_passed`` and does not enter ``passed``.
     Figures that cannot be computed from these results (a signal not recorded, a run that
     ends before the settle time) give ``figures_error`` and ``passed = False``.
     """
     options = dict(options)
     kind = options.pop("kind", None)
-    options.pop("plots", None)
+    also = options.pop("also", [])
     if kind is None:
         return {}
-    if kind not in FIGURES:
-        raise KeyError(f"figures kind {kind!r} unknown; kinds: {', '.join(FIGURES)}")
+    for name in [kind, *also]:
+        if name not in FIGURES:
+            raise KeyError(f"figures kind {name!r} unknown; kinds: {', '.join(FIGURES)}")
     try:
-        return FIGURES[kind](results, **options)
+        figures = FIGURES[kind](results, **options)
+        for extra in also:
+            for key, value in FIGURES[extra](results, settle_s=options.get("settle_s", 0.0)).items():
+                figures[f"{extra}_passed" if key == "passed" else key] = value
+        return figures
     except (KeyError, ValueError) as error:
         # e.g. a run shortened before the scenario's event: the run stands, the verdict fails
         return {"figures_error": str(error.args[0] if error.args else error), "passed": False}

@@ -161,7 +161,9 @@ def make_plots(figures: Mapping[str, object], results: np.ndarray, out_dir: Path
     """All plots for the scenario's figures kind, plus the all-signals plot."""
     out_dir = Path(out_dir)
     written = signals_plot(results, out_dir)
-    for plot in PLOTS_BY_KIND.get(str(figures.get("kind")), ()):
+    kinds = [str(figures.get("kind")), *figures.get("also", [])]
+    plots = [p for k in kinds for p in PLOTS_BY_KIND.get(k, ())]
+    for plot in dict.fromkeys(plots):
         if plot is contact_plot:
             written += plot(results, out_dir, figures.get("point_P_m", (0.0, 0.0, 0.0)))
         else:

@@ -23,7 +23,8 @@ Keys (every path relative to the scenario file; times in s)::
     interval_s = 0.01
     signals = ["plant.pose[1]", "controller.pose_cmd[1]"]
     [figures]                             # which pass figures to compute (cosim.figures)
-    kind = "tracking"
+    kind = "tracking"                     # its options follow (amplitude_m, settle_s, ...)
+    also = ["id_check"]                   # further kinds, reported beside the verdict
     [compare]                             # regression tolerances against the reference
     default_abs = 1e-6
     signals = { "plant.pose[1]" = 1e-5 }
