@@ -23,6 +23,15 @@ def _ok(records: list[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
     return [r for r in records if r["status"] == STATUS_OK]
 
 
+LOG_AXIS_SPAN = 30.0   # a positive axis spanning this ratio or more is drawn logarithmic
+
+
+def scale_axis(ax: Any, axis: str, values: np.ndarray) -> None:
+    """Logarithmic ``axis`` ("x" or "y") when ``values`` are positive over a wide span."""
+    if values.size and values.min() > 0 and values.max() / values.min() >= LOG_AXIS_SPAN:
+        (ax.set_xscale if axis == "x" else ax.set_yscale)("log")
+
+
 def draw_histogram(ax: Any, records: list[Mapping[str, Any]], plot: Plot) -> None:
     values = numeric(r[plot.figure] for r in _ok(records))
     ax.hist(values, bins=max(5, int(np.sqrt(values.size))), color="tab:blue", alpha=0.8)
@@ -33,8 +42,9 @@ def draw_histogram(ax: Any, records: list[Mapping[str, Any]], plot: Plot) -> Non
 
 def draw_scatter(ax: Any, records: list[Mapping[str, Any]], plot: Plot) -> None:
     ok = [r for r in _ok(records) if numeric([r[plot.x], r[plot.figure]]).size == 2]
-    ax.plot([float(r[plot.x]) for r in ok], [float(r[plot.figure]) for r in ok], "o",
-            markersize=3, alpha=0.7)
+    x = np.array([float(r[plot.x]) for r in ok])
+    ax.plot(x, [float(r[plot.figure]) for r in ok], "o", markersize=3, alpha=0.7)
+    scale_axis(ax, "x", x)
     ax.set_xlabel(plot.x)
     ax.set_ylabel(plot.figure)
     ax.set_title(f"{plot.figure} against {plot.x}")
@@ -54,6 +64,9 @@ def draw_stability(ax: Any, records: list[Mapping[str, Any]], plot: Plot,
         ax.tricontour(x, y, predicted, levels=[0.5], colors="k", linewidths=1.5)
     ax.plot(x[simulated], y[simulated], "o", color="tab:green", label="simulated stable")
     ax.plot(x[~simulated], y[~simulated], "x", color="tab:red", label="simulated unstable")
+    scale_axis(ax, "x", x)
+    scale_axis(ax, "y", y)
+    ax.margins(0.05)
     share, count = agreement_share(records, plot.figure, prediction)
     ax.set_xlabel(plot.x)
     ax.set_ylabel(plot.y)
