@@ -12,12 +12,9 @@ variable names of the FMU (``fmus/plant``), usable and testable without FMI.
 """
 from __future__ import annotations
 
-import atexit
 import functools
 import math
 import re
-import threading
-import weakref
 from dataclasses import dataclass, field
 
 import exudyn as exu
@@ -275,81 +272,55 @@ OUTPUTS: dict[str, tuple[int, bool]] = {
     "applied_wrench": (6, False), "true_wrench": (6, False), "contact_point": (3, False),
     "contact_force": (3, False), "constraint_error": (1, False),
 }
+# Outputs are computed lazily in groups: the cheap state group and two costlier extras.
+_OUTPUT_GROUPS = ("state", "constraint_error", "true_wrench")
+_OUTPUT_GROUP_OF = {name: name if name in _OUTPUT_GROUPS else "state" for name in OUTPUTS}
 _INDEXED = re.compile(r"^(\w+)\[(\d+)\]$")
 
 
-class _SolverThread:
-    """Exudyn's time integration as one long ``SolveSystem`` call, paused between steps.
+class _Stepper:
+    """Exudyn's implicit solver stepped from outside, one ``SolveSteps`` call per step.
 
-    Re-entering ``SolveSteps`` from outside recomputes and refactorises the Newton Jacobian
-    on every call, which costs more than the step itself. Here the solver runs on its own
-    thread and its pre-step user function hands control back after every step: ``step()``
-    lets exactly one step run and waits for it, so the caller changes drive torques and
-    loads between steps exactly as a pre-step function would, and modified Newton keeps its
-    Jacobian across steps as in a standalone ``SolveDynamic``. Only one thread runs at a time.
+    ``InitializeSolver`` runs once; each step sets the solver's start and end time and calls
+    ``SolveSteps`` for exactly one step. ``SolveSteps`` requests a Newton Jacobian update at
+    its start (meant for the first step of a run); after the first step a pre-step user
+    function withdraws that request, so modified Newton keeps its factorised Jacobian
+    across steps and refreshes it only on its own criteria (slow contraction, divergence),
+    exactly as inside one ``SolveDynamic``. Same Newton and Jacobian counts, same results.
     """
-
-    STEPS_AHEAD = 10 ** 9          # the run's nominal length; it is stopped long before
-    running: "weakref.WeakSet[_SolverThread]" = weakref.WeakSet()
 
     def __init__(self, mbs, settings, start_s: float, step_s: float) -> None:
         self.step_s = step_s
-        # Two plain locks used as binary semaphores (created taken): a C-level handoff.
-        self._resume, self._paused = threading.Lock(), threading.Lock()
-        self._resume.acquire()
-        self._paused.acquire()
-        self._stopping = False
-        self.failure: str | None = None
-        settings.timeIntegration.startTime = start_s
-        settings.timeIntegration.endTime = start_s + self.STEPS_AHEAD * step_s
-        settings.timeIntegration.numberOfSteps = self.STEPS_AHEAD
-        mbs.SetPreStepUserFunction(self._pre_step)
-        self._thread = threading.Thread(target=self._run, args=(mbs, settings),
-                                        name="rss6-plant-solver", daemon=True)
-        self._thread.start()
-        self.running.add(self)
-        self._wait()                # until the solver is initialised and asks for step 1
+        self._mbs, self._settings = mbs, settings
+        integration = settings.timeIntegration
+        integration.startTime, integration.endTime = start_s, start_s + step_s
+        integration.numberOfSteps = 1
+        mbs.SetPreStepUserFunction(0)
+        self.solver = exu.MainSolverImplicitSecondOrder()
+        if not self.solver.InitializeSolver(mbs, settings):
+            raise PlantError("do_step: Exudyn solver could not be initialised")
+        self._iteration = self.solver.it
+        self._first = True
 
-    def _run(self, mbs, settings) -> None:
+    def step(self, start_s: float) -> None:
+        """One step of ``step_s`` from ``start_s`` (the present state)."""
+        iteration = self._iteration
+        iteration.startTime, iteration.endTime = start_s, start_s + self.step_s
         try:
-            solver = exu.MainSolverImplicitSecondOrder()
-            if not solver.SolveSystem(mbs, settings) and not self._stopping:
-                self.failure = "Exudyn solver did not converge"
-        except Exception as error:     # reported to the caller by step()
-            self.failure = f"Exudyn solver failed: {error}"
-        finally:
-            self._stopping = True
-            self._paused.release()
+            converged = self.solver.SolveSteps(self._mbs, self._settings)
+        except Exception as error:
+            raise PlantError(f"do_step: Exudyn solver failed: {error}") from None
+        if not converged:
+            raise PlantError("do_step: Exudyn solver did not converge")
+        if self._first:                 # from now on keep the Jacobian between calls
+            self._first = False
+            convergence = self.solver.conv
 
-    def _pre_step(self, mbs, end_time_s) -> bool:
-        self._paused.release()
-        self._resume.acquire()
-        return not self._stopping
+            def keep_jacobian(mbs, time_s) -> bool:
+                convergence.jacobianUpdateRequested = False
+                return True
 
-    def _wait(self) -> None:
-        self._paused.acquire()
-        if self.failure is not None or self._stopping:
-            raise PlantError(f"do_step: {self.failure or 'the solver stopped'}")
-
-    def step(self) -> None:
-        """Let the solver take one step and wait until it has."""
-        self._resume.release()
-        self._wait()
-
-    def stop(self) -> None:
-        if not self._stopping:
-            self._stopping = True
-            self._resume.release()
-            self._thread.join(timeout=10.0)
-
-    @classmethod
-    def stop_all(cls) -> None:
-        """Stop every solver thread: a thread killed inside Exudyn aborts the process."""
-        for solver_thread in list(cls.running):
-            solver_thread.stop()
-
-
-atexit.register(_SolverThread.stop_all)
+            self._mbs.SetPreStepUserFunction(keep_jacobian)
 
 
 class Rss6PlantSim:
@@ -414,11 +385,12 @@ class Rss6PlantSim:
         self.core = ControllerCore(robot)
         self.inputs = {name: np.zeros(size, dtype=np.int64 if integer else float)
                        for name, (size, integer) in INPUTS.items()}
-        self.outputs = {name: np.zeros(size, dtype=np.int64 if integer else float)
-                        for name, (size, integer) in OUTPUTS.items()}
+        self._outputs = {name: np.zeros(size, dtype=np.int64 if integer else float)
+                         for name, (size, integer) in OUTPUTS.items()}
+        self._stale: set[str] = set()      # output groups not yet computed for this state
         self.time_s = 0.0
         self._mbs = None
-        self._thread = None
+        self._stepper = None
 
     # ------------------------------------------------------------ building
 
@@ -449,7 +421,7 @@ class Rss6PlantSim:
         self._pid_error[:] = self.inputs["dxl_goal_position"] - self._present_ticks
         self._update_drives()
         self._external_loads()
-        self._update_outputs()
+        self._stale = set(_OUTPUT_GROUPS)
 
     def _build(self, origins: np.ndarray, rotations: np.ndarray) -> None:
         system = exu.SystemContainer()
@@ -496,6 +468,7 @@ class Rss6PlantSim:
         settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
         settings.linearSolver.reuseAnalyzedPattern = True
         settings.solution.file.write = False
+        settings.solution.file.writeInitialValues = False
         settings.solution.sensors.writePeriod = 1e9
         settings.timeIntegration.verboseMode = 0
         settings.show.computationTime = False
@@ -508,7 +481,7 @@ class Rss6PlantSim:
         settings.timeIntegration.numberOfSteps = 1
         settings.timeIntegration.endTime = 1e-3
         self._system, self._mbs, self._settings = system, mbs, settings
-        self._thread = None
+        self._stepper = None
         ode2_index = np.array([mbs.GetNodeODE2Index(n) for n in self._nodes])
         self._state_columns = ode2_index[:, None] + np.arange(7)
         reference = np.asarray(mbs.systemData.GetODE2Coordinates(
@@ -552,28 +525,46 @@ class Rss6PlantSim:
     # ------------------------------------------------------------ state
 
     def _read_state(self) -> None:
+        """Read the ODE2 coordinates and velocities (two calls) and update the cranks.
+
+        The servo update needs only the crank angles and rates; every body's position,
+        rotation and velocities (loads, contact, energy, joint errors) are computed from the
+        same coordinates on first use (:meth:`_body_state`).
+        """
         data = self._mbs.systemData
         columns = self._state_columns
-        coords = self._reference + np.asarray(data.GetODE2Coordinates())[columns]
-        rates = np.asarray(data.GetODE2Coordinates_t())[columns]
-        ep = coords[:, 3:]
-        self._ep = ep
-        self._com_B = coords[:, :3]
-        self._rot_B = _rotation_from_ep(ep)
-        self._com_velocity_B = rates[:, :3]
-        self._omega_B = _angular_from_ep(ep, rates[:, 3:])
-        crank_x = self._rot_B[1:1 + N_LEGS, :, 0]
+        self._coords = coords = self._reference + np.asarray(data.GetODE2Coordinates())[columns]
+        self._rates = rates = np.asarray(data.GetODE2Coordinates_t())[columns]
+        self._bodies = None
+        cranks = slice(1, 1 + N_LEGS)
+        ep = coords[cranks, 3:]
+        crank_x = _rotation_from_ep(ep)[:, :, 0]
         frames = self.robot.motor_frames_B
         self._crank_angle = np.arctan2((crank_x * frames[:, :, 2]).sum(axis=1),
                                        (crank_x * frames[:, :, 0]).sum(axis=1))
-        self._crank_rate = -(self._omega_B[1:1 + N_LEGS] * frames[:, :, 1]).sum(axis=1)
+        omega = _angular_from_ep(ep, rates[cranks, 3:])
+        self._crank_rate = -(omega * frames[:, :, 1]).sum(axis=1)
         self._present_ticks = mx64.position_register(self._crank_angle, self.servo)
+
+    def _body_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """COM positions (13, 3), rotations (13, 3, 3), COM velocities and angular
+        velocities (13, 3) in B of the present state, computed once per state."""
+        if self._bodies is None:
+            ep, rates = self._coords[:, 3:], self._rates
+            self._bodies = (self._coords[:, :3], _rotation_from_ep(ep), rates[:, :3],
+                            _angular_from_ep(ep, rates[:, 3:]))
+        return self._bodies
+
+    _com_B = property(lambda self: self._body_state()[0])
+    _rot_B = property(lambda self: self._body_state()[1])
+    _com_velocity_B = property(lambda self: self._body_state()[2])
+    _omega_B = property(lambda self: self._body_state()[3])
 
     def _crank_acceleration(self) -> np.ndarray:
         """Crank angular accelerations (rad/s², about −y_m) at the present state."""
         columns = self._state_columns[1:1 + N_LEGS, 3:]
         accelerations = self._mbs.systemData.GetODE2Coordinates_tt()[columns]
-        alpha = _angular_from_ep(self._ep[1:1 + N_LEGS], accelerations)
+        alpha = _angular_from_ep(self._coords[1:1 + N_LEGS, 3:], accelerations)
         return -(alpha * self.robot.motor_frames_B[:, :, 1]).sum(axis=1)
 
     def body_point_B(self, body_index: int, point_local: np.ndarray) -> np.ndarray:
@@ -598,9 +589,15 @@ class Rss6PlantSim:
                 ((self._crank_angle - self._crank_home) ** 2).sum())
         return kinetic, gravity, spring
 
-    def _platform_pose(self) -> np.ndarray:
-        origin = self.body_point_B(0, np.zeros(3))
-        return np.concatenate([origin, rpy_from_rotation(self._rot_B[0])])
+    def _platform_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Platform pose y (6,) and twist (origin velocity, angular velocity in B) (6,)."""
+        ep, rates = self._coords[:1, 3:], self._rates[:1]
+        rotation = _rotation_from_ep(ep)[0]
+        omega = _angular_from_ep(ep, rates[:, 3:])[0]
+        offset = rotation @ -self._com_local[0]
+        origin = self._coords[0, :3] + offset
+        pose = np.concatenate([origin, rpy_from_rotation(rotation)])
+        return pose, np.concatenate([rates[0, :3] + cross3(omega, offset), omega])
 
     # ------------------------------------------------------------ drive and loads
 
@@ -698,7 +695,7 @@ class Rss6PlantSim:
             self._solve(self.time_s, substep)
             self._read_state()
         self.time_s = start + h
-        self._update_outputs()
+        self._stale = set(_OUTPUT_GROUPS)
 
     def advance(self, duration_s: float, step_s: float) -> None:
         """``do_step`` repeatedly, ``round(duration_s / step_s)`` steps of ``step_s``."""
@@ -744,18 +741,18 @@ class Rss6PlantSim:
         self.time_s = start + len(goal_ticks) * step_s
         self._restart_from_present_state()
         self._read_state()
-        self._update_outputs()
+        self._stale = set(_OUTPUT_GROUPS)
 
     def _solve(self, t: float, h: float) -> None:
-        """One Exudyn step from t to t + h on the solver thread (see :class:`_SolverThread`)."""
-        if self._thread is not None and abs(h - self._thread.step_s) > 1e-12 * h:
+        """One Exudyn step from t to t + h (see :class:`_Stepper`)."""
+        if self._stepper is not None and abs(h - self._stepper.step_s) > 1e-12 * h:
             self._restart_from_present_state()
-        if self._thread is None:
-            self._thread = _SolverThread(self._mbs, self._settings, t, h)
-        self._thread.step()
+        if self._stepper is None:
+            self._stepper = _Stepper(self._mbs, self._settings, t, h)
+        self._stepper.step(t)
 
     def _restart_from_present_state(self) -> None:
-        """Stop the solver thread; the next solve starts from the present state."""
+        """Drop the stepping solver; the next solve starts from the present state."""
         self.close()
         data = self._mbs.systemData
         initial = exu.ConfigurationType.Initial
@@ -765,24 +762,45 @@ class Rss6PlantSim:
         data.SetDataCoordinates(data.GetDataCoordinates(), configuration=initial)
 
     def close(self) -> None:
-        """Stop the solver thread (also done when the plant is garbage collected)."""
-        if self._thread is not None:
-            self._thread.stop()
-            self._thread = None
-
-    def __del__(self) -> None:
-        if getattr(self, "_thread", None) is not None:   # __init__ may have failed early
-            self.close()
+        """Release the stepping solver (the model stays; a later step re-initialises it)."""
+        if self._stepper is not None:
+            self._stepper = None
+            self._mbs.SetPreStepUserFunction(0)
 
     # ------------------------------------------------------------ outputs
 
-    def _update_outputs(self) -> None:
-        out = self.outputs
-        pose = self._platform_pose()
-        origin_velocity = self._com_velocity_B[0] + cross3(
-            self._omega_B[0], self._rot_B[0] @ -self._com_local[0])
-        out["pose"][:] = pose
-        out["twist"][:] = np.concatenate([origin_velocity, self._omega_B[0]])
+    @property
+    def outputs(self) -> dict[str, np.ndarray]:
+        """All outputs of the present state by base name (computed on first access)."""
+        for group in tuple(self._stale):
+            self._refresh(group)
+        return self._outputs
+
+    def output(self, base: str) -> np.ndarray:
+        """One output array by base name (e.g. ``"pose"``), computing only its group.
+
+        The array is the plant's own; it is overwritten by the next step's values.
+        """
+        group = _OUTPUT_GROUP_OF[base]
+        if group in self._stale:
+            self._refresh(group)
+        return self._outputs[base]
+
+    def _refresh(self, group: str) -> None:
+        """Compute one output group from the present state (outputs are computed lazily:
+        a step only marks them stale, and a master reads a few of them)."""
+        self._stale.discard(group)
+        out = self._outputs
+        if group == "state":
+            self._state_outputs()
+        elif group == "constraint_error":
+            out["constraint_error"][0] = self._constraint_error()
+        elif group == "true_wrench":
+            out["true_wrench"][:] = self._true_wrench(self._platform_state()[0])
+
+    def _state_outputs(self) -> None:
+        out = self._outputs
+        out["pose"][:], out["twist"][:] = self._platform_state()
         out["joint_angle"][:] = self._crank_angle
         if self.drive == "servo":
             current = mx64.motor_current(self._voltage, self._crank_rate, self.motor)
@@ -798,14 +816,16 @@ class Rss6PlantSim:
         out["dxl_present_speed"][:] = mx64.speed_register(self._crank_rate, self.servo)
         out["dxl_present_load"][:] = mx64.load_register(current, self.motor, self.servo)
         out["dxl_current"][:] = mx64.current_register(current, self.servo)
-        out["contact_force"][:] = sum((f for _, _, f in self._contacts), np.zeros(3))
-        out["contact_point"][:] = np.zeros(3) if not self._contacts else np.average(
-            [p for _, p, _ in self._contacts], axis=0,
-            weights=[np.linalg.norm(f) for _, _, f in self._contacts])
-        out["constraint_error"][0] = self._constraint_error()
+        if self._contacts:
+            out["contact_force"][:] = sum((f for _, _, f in self._contacts), np.zeros(3))
+            out["contact_point"][:] = np.average(
+                [p for _, p, _ in self._contacts], axis=0,
+                weights=[np.linalg.norm(f) for _, _, f in self._contacts])
+        else:
+            out["contact_force"][:] = 0.0
+            out["contact_point"][:] = 0.0
         out["applied_wrench"][:3] = self.inputs["ext_force"]
         out["applied_wrench"][3:] = self.inputs["ext_torque"]
-        out["true_wrench"][:] = self._true_wrench(pose)
 
     def _true_wrench(self, pose: np.ndarray) -> np.ndarray:
         """Scenario wrench plus contact force, projected on the platform."""
@@ -847,8 +867,10 @@ class Rss6PlantSim:
     def get(self, name: str) -> float | int | np.ndarray:
         """An output or input by FMI name: ``"pose[3]"`` (scalar) or ``"pose"`` (array)."""
         base, where = self._lookup(name, False)
-        table, spec = (self.outputs, OUTPUTS) if base in OUTPUTS else (self.inputs, INPUTS)
-        values = table[base][where]
+        if base in OUTPUTS:
+            values, spec = self.output(base)[where], OUTPUTS
+        else:
+            values, spec = self.inputs[base][where], INPUTS
         if "[" in name or spec[base][0] == 1:
             return values[0].item()
         return values.copy()
@@ -875,4 +897,6 @@ class Rss6PlantSim:
         if base == "ext_body" and not all(BODY_NONE <= v < BODY_FIRST_ROD + N_LEGS for v in values):
             raise PlantError(f"{name}: body index must be 0 (none), 1 (platform), 2..7 (cranks) "
                              f"or 8..13 (rods), got {value!r}")
+        if base != "dxl_goal_position" and self._stale:
+            self.outputs           # the present outputs still see the inputs they were made with
         self.inputs[base][where] = values

@@ -11,6 +11,7 @@ on Real variables; Integer registers carry their unit in the description.
 from __future__ import annotations
 
 import json
+import operator
 import traceback
 from xml.etree.ElementTree import Element, SubElement
 
@@ -63,6 +64,7 @@ _OUTPUTS = [
     ("constraint_error", 1, "Real", "m", "largest joint position mismatch"),
 ]
 _INPUT_NAMES = {base for base, *_ in _INPUTS}
+_OUTPUT_SIZES = {base: size for base, size, *_ in _OUTPUTS}
 _STRINGS = [
     ("robot_file", "robot parameter file (TOML); empty: models/robot.toml"),
     ("robot_overrides", "overrides of the true robot: JSON object or 'key=value;...'"),
@@ -132,7 +134,9 @@ class Rss6Plant(Fmi2Slave):
         self.units: dict[str, str] = {}
         self.output_names: list[tuple[str, int]] = []   # flat output index -> (base, index)
         self.output_index: dict[str, dict[int, int]] = {"Real": {}, "Integer": {}}
-        self.outputs_flat: list | None = None           # this step's outputs, built on demand
+        self.input_index: dict[str, dict[int, tuple[str, int]]] = {"Real": {}, "Integer": {}}
+        self.outputs_read: dict[str, list] = {}         # this step's outputs read so far
+        self.read_plans: dict[tuple, object] = {}       # (kind, vrs) -> read plan or False
         self.inputs_changed: set[str] = set()
         self.plant = None
         self.failure = ""          # the first error's message; non-empty: do_step refuses
@@ -164,6 +168,8 @@ class Rss6Plant(Fmi2Slave):
                 self.output_index[kind][len(self.vars)] = len(self.output_names)   # vr -> flat
                 self.output_names.append((base, index))
             else:
+                if causality == Fmi2Causality.input:
+                    self.input_index[kind][len(self.vars)] = (base, index)   # vr -> staging
                 kwargs["getter"] = lambda b=base, i=index: self.values[b][i].item()
                 kwargs["setter"] = lambda value, b=base, i=index, n=name: self._set(b, i, n, value)
             self.register_variable(Integer(name, **kwargs) if kind == "Integer"
@@ -196,22 +202,49 @@ class Rss6Plant(Fmi2Slave):
     def _output(self, flat_index: int):
         if self.plant is None:
             return 0
-        if self.outputs_flat is None:
-            outputs = self.plant.outputs
-            self.outputs_flat = [outputs[base][index].item() for base, index in self.output_names]
-        return self.outputs_flat[flat_index]
+        base, index = self.output_names[flat_index]
+        return self._output_list(base)[index]
+
+    def _output_list(self, base: str) -> list:
+        """This step's values of one output (computed by the plant on first read)."""
+        values = self.outputs_read.get(base)
+        if values is None:
+            values = self.outputs_read[base] = self.plant.output(base).tolist()
+        return values
 
     def _fast_outputs(self, vrs, kind: str):
         """This step's outputs by value reference if all vrs are outputs of ``kind``, else None.
 
         pythonfmu's own getters call one Python getter per variable; a master reads ~50
-        outputs per step, so the plant's outputs are served from one flat list.
+        outputs per step, in the same groups every step. Each group of vrs gets a read plan
+        once (the outputs it touches, where each vr sits in their concatenation); the plant
+        computes only the outputs read (docs/plant.md).
         """
-        index = self.output_index.get(kind)
-        if self.plant is None or not all(vr in index for vr in vrs):
+        if self.plant is None:
             return None
-        self._output(0)
-        return [self.outputs_flat[index[vr]] for vr in vrs]
+        key = (kind, tuple(vrs))
+        plan = self.read_plans.get(key)
+        if plan is None:
+            plan = self.read_plans[key] = self._read_plan(vrs, kind)
+        if plan is False:
+            return None
+        bases, pick = plan
+        values = []
+        for base in bases:
+            values += self._output_list(base)
+        return list(pick(values)) if len(vrs) > 1 else [pick(values)]
+
+    def _read_plan(self, vrs, kind: str):
+        index = self.output_index[kind]
+        if not vrs or not all(vr in index for vr in vrs):
+            return False
+        wanted = [self.output_names[index[vr]] for vr in vrs]
+        bases = list(dict.fromkeys(base for base, _ in wanted))
+        start, offset = 0, {}
+        for base in bases:
+            offset[base] = start
+            start += len(_names(base, _OUTPUT_SIZES[base]))
+        return bases, operator.itemgetter(*(offset[base] + i for base, i in wanted))
 
     def get_real(self, vrs):
         values = self._fast_outputs(vrs, "Real")
@@ -220,6 +253,26 @@ class Rss6Plant(Fmi2Slave):
     def get_integer(self, vrs):
         values = self._fast_outputs(vrs, "Integer")
         return super().get_integer(vrs) if values is None else values
+
+    def _fast_inputs(self, vrs, values, kind: str) -> bool:
+        """Stage inputs of ``kind`` by value reference in one pass; False if any vr is not one."""
+        index = self.input_index[kind]
+        try:
+            targets = [index[vr] for vr in vrs]
+        except KeyError:
+            return False
+        for (base, i), value in zip(targets, values):
+            self.values[base][i] = value
+            self.inputs_changed.add(base)
+        return True
+
+    def set_integer(self, vrs, values):
+        if not self._fast_inputs(vrs, values, "Integer"):
+            super().set_integer(vrs, values)
+
+    def set_real(self, vrs, values):
+        if not self._fast_inputs(vrs, values, "Real"):
+            super().set_real(vrs, values)
 
     def _set(self, base: str, index: int, name: str, value) -> None:
         # Staged here and checked by the plant at the next fmi2DoStep: pythonfmu turns any
@@ -277,7 +330,7 @@ class Rss6Plant(Fmi2Slave):
             self._fail(f"do_step at t = {current_time}: {error}")
             self.log(traceback.format_exc(), status=Fmi2Status.error, category="logStatusError")
             return False
-        self.outputs_flat = None
+        self.outputs_read = {}
         return True
 
     def terminate(self):
