@@ -1,0 +1,64 @@
+"""Every committed scenario, shortened, against its committed reference result.
+
+The references are the full-length runs decimated (`rss6 run NAME --write-reference`); a
+shortened run is compared with the reference's first part, signal by signal, with the
+scenario's ``[compare]`` tolerances, so a real change of behaviour fails here.
+"""
+import json
+
+import pytest
+
+from cosim import run_scenario
+from cosim.paths import REFERENCE_DIR, SCENARIO_DIR
+from cosim.results import compare, read_results
+from cosim.scenario import load_scenario
+
+# simulated seconds per scenario in the tests: each past its settle time and its event
+SHORTENED_S = {
+    "track_circle": 1.7,
+    "track_heave": 1.7,
+    "id_check": 1.7,
+    "wrench_static": 1.7,
+    "collision": 1.4,
+    "comply_platform": 1.2,
+    "comply_body": 1.2,
+}
+PASS_FIGURES = {
+    "tracking": ("rms_error_pct",),
+    "id_check": ("rms_diff_pct",),
+    "wrench_static": ("max_error_pct",),
+    "collision": ("detect_ms", "stop_ms"),
+    "comply": ("direction_error_deg", "return_error_mm"),
+}
+PLOTS = {"tracking": "path.png", "id_check": "torques.png", "wrench_static": "wrench.png",
+         "collision": "stages.png", "comply": "contact.png"}
+
+
+def test_every_scenario_file_is_here_and_tested():
+    assert sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")) == sorted(SHORTENED_S)
+
+
+@pytest.mark.parametrize("name", sorted(SHORTENED_S))
+def test_scenario_matches_its_reference(name, tmp_path):
+    scenario = load_scenario(SCENARIO_DIR / f"{name}.toml")
+    summary = run_scenario(SCENARIO_DIR / f"{name}.toml", tmp_path,
+                           sets={"scenario.stop_time_s": str(SHORTENED_S[name])})
+    kind = scenario.figures["kind"]
+    for figure in PASS_FIGURES[kind] + ("passed",):
+        assert figure in summary
+    assert json.loads((tmp_path / "summary.json").read_text())["passed"] == summary["passed"]
+    assert (tmp_path / PLOTS[kind]).stat().st_size > 0
+    differences = compare(read_results(tmp_path / "results.npy"),
+                          read_results(REFERENCE_DIR / f"{name}.csv"), scenario.compare)
+    assert differences == [], "\n".join(str(d) for d in differences)
+
+
+def test_a_heavier_platform_is_caught_as_a_change(tmp_path):
+    name = "comply_platform"
+    scenario = load_scenario(SCENARIO_DIR / f"{name}.toml")
+    run_scenario(SCENARIO_DIR / f"{name}.toml", tmp_path, sets={
+        "scenario.stop_time_s": "0.6",
+        "plant.robot_overrides": '{"inertia.platform.mass": 0.7}'})
+    differences = compare(read_results(tmp_path / "results.npy"),
+                          read_results(REFERENCE_DIR / f"{name}.csv"), scenario.compare)
+    assert "plant.pose[3]" in {d.signal for d in differences}
