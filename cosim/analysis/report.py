@@ -99,9 +99,9 @@ def impedance_figures(robot: RobotParams, delays: BusDelays) -> dict:
     motor, servo = MotorConstants.from_robot(robot), ServoConstants.from_robot(robot)
     period_s = float(robot["bus.control_period_s"])
     axes = axis_impedances(robot, robot.home_pose)
-    rows = {key: [] for key in ("damping_ratio", "least_damped_natural_frequency_rad_s",
-                                "impedance_mode_damping_ratio",
-                                "impedance_mode_natural_frequency_rad_s", "design_damping_ratio",
+    rows = {key: [] for key in ("damping_ratio", "natural_frequency_rad_s",
+                                "least_damped_damping_ratio",
+                                "least_damped_natural_frequency_rad_s", "design_damping_ratio",
                                 "dominant_natural_frequency_rad_s", "gain_margin",
                                 "delay_limit_s", "delay_independent", "stable", "task_inertia",
                                 "proposed_mass",
@@ -116,7 +116,7 @@ def impedance_figures(robot: RobotParams, delays: BusDelays) -> dict:
             axis.damping / (2.0 * math.sqrt(axis.stiffness * axis.mass)))
         poles = pole_figures(estimator_closed_loop(motor, servo, axis, delays.command_s,
                                                    delays.measurement_periods, period_s))
-        rows["damping_ratio"].append(poles.damping_ratio)
+        rows["least_damped_damping_ratio"].append(poles.damping_ratio)
         rows["least_damped_natural_frequency_rad_s"].append(
             poles.least_damped_natural_frequency_rad_s)
         rows["dominant_natural_frequency_rad_s"].append(poles.dominant_natural_frequency_rad_s)
@@ -124,8 +124,8 @@ def impedance_figures(robot: RobotParams, delays: BusDelays) -> dict:
             estimator_closed_loop(motor, servo, axis, delays.command_s,
                                   delays.measurement_periods, period_s),
             math.sqrt(axis.stiffness / axis.mass))
-        rows["impedance_mode_damping_ratio"].append(mode_zeta)
-        rows["impedance_mode_natural_frequency_rad_s"].append(mode_wn)
+        rows["damping_ratio"].append(mode_zeta)            # the impedance mode's
+        rows["natural_frequency_rad_s"].append(mode_wn)
         if stable:
             loop = estimator_loop(motor, servo, axis, delays.command_s,
                                   delays.measurement_periods, period_s)
@@ -153,7 +153,7 @@ def impedance_figures(robot: RobotParams, delays: BusDelays) -> dict:
             "bus_cycle_time_s": delays.cycle_s, "command_delay_s": delays.command_s,
             "measurement_delay_s": delays.measurement_periods * period_s,
             "gain_margin_target": IMPEDANCE_GAIN_MARGIN_TARGET, **rows,
-            "critically_damped": bool(all(z >= 1.0 - 1e-9 for z in rows["design_damping_ratio"])
+            "critically_damped": bool(all(z >= 1.0 - 1e-6 for z in rows["damping_ratio"])
                                       and all(rows["stable"]))}
 
 
@@ -339,9 +339,9 @@ def write_report(figures: dict, plots: list[tuple[str, str]], out_dir: Path) -> 
             f"| {name} | {imp['mass'][j]:.4g} | {imp['damping'][j]:.4g} | "
             f"{imp['stiffness'][j]:.4g} | {imp['task_inertia'][j]:.4g} | "
             f"{imp['design_damping_ratio'][j]:.3f} | "
-            f"{imp['impedance_mode_damping_ratio'][j]:.3f} @ "
-            f"{imp['impedance_mode_natural_frequency_rad_s'][j]:.3g} | "
-            f"{imp['damping_ratio'][j]:.3f} @ {imp['least_damped_natural_frequency_rad_s'][j]:.3g} | "
+            f"{imp['damping_ratio'][j]:.3f} @ {imp['natural_frequency_rad_s'][j]:.3g} | "
+            f"{imp['least_damped_damping_ratio'][j]:.3f} @ "
+            f"{imp['least_damped_natural_frequency_rad_s'][j]:.3g} | "
             f"{fmt(imp['gain_margin'][j])} | "
             f"{'any' if imp['delay_independent'][j] else fmt(imp['delay_limit_s'][j])} | "
             f"{imp['proposed_mass'][j]:.4g} |")
