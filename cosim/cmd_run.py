@@ -57,6 +57,6 @@ def run(args: argparse.Namespace) -> int:
         from cosim.results import decimate, read_results, write_csv
 
         reference = write_csv(decimate(read_results(out / "results.npy"), args.write_reference),
-                              REFERENCE_DIR / f"{path.stem}.csv")
+                              REFERENCE_DIR / f"{path.stem}.csv", significant_digits=9)
         print(f"reference written to {reference}")
     return 2 if args.check and summary.get("passed") is False else 0

@@ -20,15 +20,20 @@ DEFAULT_ABS = 1e-6
 DEFAULT_REL = 1e-3
 
 
-def write_csv(results: np.ndarray, path: Path) -> Path:
-    """Write `results` as CSV with a header row of field names."""
+def write_csv(results: np.ndarray, path: Path, significant_digits: int | None = None) -> Path:
+    """Write `results` as CSV with a header row of field names.
+
+    Floats are written exactly (``repr``) unless `significant_digits` is given (references
+    use 9: far below any comparison tolerance, a third of the size).
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    number = repr if significant_digits is None else (lambda v: f"{v:.{significant_digits}g}")
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(results.dtype.names)
         for row in results.tolist():
-            writer.writerow([repr(float(v)) if isinstance(v, float) else
+            writer.writerow([number(float(v)) if isinstance(v, float) else
                              int(v) if isinstance(v, bool) else v for v in row])
     return path
 
