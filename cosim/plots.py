@@ -123,7 +123,7 @@ def contact_plot(results, out_dir: Path, point_P_m=(0.0, 0.0, 0.0)) -> list[Path
         ax.annotate("", xy=(direction[0], direction[1]), xytext=(0, 0),
                     arrowprops={"arrowstyle": "->", "color": "red"})
         ax.plot([], [], color="red", label="force direction")
-    ax.set(xlabel="Δx_B [mm]", ylabel="Δy_B [mm]", aspect="equal",
+    ax.set(xlabel="Δx_B [mm]", ylabel="Δy_B [mm]", aspect="equal", adjustable="datalim",
            title="pushed point vs force")
     ax.legend()
     return [_save(fig, out_dir / "contact.png")]
