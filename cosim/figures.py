@@ -14,7 +14,7 @@ import numpy as np
 # SPEC section 6 goals
 TRACKING_RMS_PCT_MAX = 0.5
 ID_RMS_DIFF_PCT_MAX = 2.0
-WRENCH_MAX_ERROR_PCT_MAX = 1.0
+WRENCH_MAX_ERROR_PCT_MAX = 1.0          # no noise; 5 % with quantisation and friction
 DETECT_MS_MAX = 20.0
 STOP_MS_MAX = 100.0
 DIRECTION_ERROR_DEG_MAX = 10.0
@@ -74,13 +74,14 @@ def id_check(results: np.ndarray, settle_s: float = 0.0) -> dict:
 def wrench_static(results: np.ndarray, settle_s: float = 0.0,
                   max_error_pct_allowed: float = WRENCH_MAX_ERROR_PCT_MAX) -> dict:
     """Largest |wrench_est - true_wrench| (force part) after `settle_s`, in % of the largest
-    true force (SPEC: wrench_static)."""
+    true force (SPEC: wrench_static); also the error of the time-averaged estimate."""
     keep = _after(results, settle_s)
     estimate = _columns(results, "controller.wrench_est", (1, 2, 3))[keep]
     true = _columns(results, "plant.true_wrench", (1, 2, 3))[keep]
     scale = float(np.max(np.linalg.norm(true, axis=1)))
     error_pct = 100.0 * float(np.max(np.linalg.norm(estimate - true, axis=1))) / scale
-    return {"max_error_pct": error_pct, "true_force_peak_N": scale,
+    mean_pct = 100.0 * float(np.linalg.norm(np.mean(estimate - true, axis=0))) / scale
+    return {"max_error_pct": error_pct, "mean_error_pct": mean_pct, "true_force_peak_N": scale,
             "passed": bool(error_pct <= max_error_pct_allowed)}
 
 
