@@ -262,6 +262,42 @@ def current_from_register(register: np.ndarray, servo: ServoConstants) -> np.nda
         * servo.current_unit_A
 
 
+def status_registers(qdot_rad_s: np.ndarray, current_A: np.ndarray, motor: MotorConstants,
+                     servo: ServoConstants) -> tuple[list[int], list[int], list[int]]:
+    """Present speed, present load and current registers of each servo in one pass.
+
+    The values of :func:`speed_register`, :func:`load_register` and
+    :func:`current_register` (same arithmetic, element by element), for the plant's
+    per-step outputs, where six values make NumPy's per-call overhead the whole cost.
+    Non-finite input falls back to the array functions.
+
+    Parameters
+    ----------
+    qdot_rad_s, current_A : ndarray, shape (n,)
+        Joint speeds and joint-side motor currents.
+
+    Returns
+    -------
+    speed, load, current : list of int, length n
+    """
+    speeds, currents = np.asarray(qdot_rad_s, float).tolist(), np.asarray(current_A, float).tolist()
+    if not all(map(math.isfinite, speeds + currents)):
+        return (speed_register(qdot_rad_s, servo).tolist(),
+                load_register(current_A, motor, servo).tolist(),
+                current_register(current_A, servo).tolist())
+    speed_unit, load_unit = servo.speed_unit_rad_s, servo.load_unit_fraction
+    limit, current_unit = motor.current_limit_A, servo.current_unit_A
+    speed_out, load_out, current_out = [], [], []
+    for direction, speed, current in zip(servo.direction.tolist(), speeds, currents):
+        for value, unit, out in ((direction * speed, speed_unit, speed_out),
+                                 (direction * current / limit, load_unit, load_out)):
+            magnitude = min(round(abs(value) / unit), MAGNITUDE_MAX)
+            out.append(magnitude + DIRECTION_BIT if value < 0.0 and magnitude > 0 else magnitude)
+        current_out.append(min(max(CURRENT_ZERO + round(direction * current / current_unit), 0),
+                               REGISTER_MAX))
+    return speed_out, load_out, current_out
+
+
 # ---------------------------------------------------------------- servo PID and motor
 
 def pid_update(goal_ticks: np.ndarray, present_ticks: np.ndarray,

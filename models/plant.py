@@ -156,6 +156,21 @@ def _angular_from_ep(ep: np.ndarray, ep_rate: np.ndarray) -> np.ndarray:
     return (ep[:, :, None] * ep_rate[:, None, :]).reshape(-1, 16) @ _EP_TO_ANGULAR
 
 
+def _crank_maps(motor_frames_B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Constant maps from a crank's Euler-parameter products to its angle and rate (6 legs).
+
+    With P = p ⊗ p, ``atan2(P.flat @ sine[n], P.flat @ cosine[n])`` is the crank angle
+    (the crank's x axis against the motor frame's z and x; atan2 makes the normalisation of
+    p irrelevant), stacked as ``angle_map`` (6, 16, 2); and ``p @ rate_map[n] @ ṗ`` is the
+    angular rate about −y_m (``p̈`` in place of ṗ gives the acceleration), rate_map (6, 4, 4).
+    """
+    crank_x = _EP_TO_ROTATION[:, [0, 3, 6]]          # R[:, 0] as quadratic forms in p
+    angle_map = np.stack([crank_x @ motor_frames_B[:, :, 2].T,
+                          crank_x @ motor_frames_B[:, :, 0].T], axis=-1).transpose(1, 0, 2)
+    rate_map = -(_EP_TO_ANGULAR @ motor_frames_B[:, :, 1].T).T.reshape(-1, 4, 4)
+    return np.ascontiguousarray(angle_map), np.ascontiguousarray(rate_map)
+
+
 def _rotation_about_y(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
@@ -275,6 +290,7 @@ OUTPUTS: dict[str, tuple[int, bool]] = {
 # Outputs are computed lazily in groups: the cheap state group and two costlier extras.
 _OUTPUT_GROUPS = ("state", "constraint_error", "true_wrench")
 _OUTPUT_GROUP_OF = {name: name if name in _OUTPUT_GROUPS else "state" for name in OUTPUTS}
+_OUTPUT_DTYPES = {name: np.int64 if integer else float for name, (_, integer) in OUTPUTS.items()}
 _INDEXED = re.compile(r"^(\w+)\[(\d+)\]$")
 
 
@@ -385,8 +401,8 @@ class Rss6PlantSim:
         self.core = ControllerCore(robot)
         self.inputs = {name: np.zeros(size, dtype=np.int64 if integer else float)
                        for name, (size, integer) in INPUTS.items()}
-        self._outputs = {name: np.zeros(size, dtype=np.int64 if integer else float)
-                         for name, (size, integer) in OUTPUTS.items()}
+        self._values = {name: [0 if integer else 0.0] * size
+                        for name, (size, integer) in OUTPUTS.items()}
         self._stale: set[str] = set()      # output groups not yet computed for this state
         self.time_s = 0.0
         self._mbs = None
@@ -440,6 +456,7 @@ class Rss6PlantSim:
             com_local.append(com)
         inertias = body_inertias(self.robot, self.rotor_inertia)
         self._com_local = np.array(com_local)
+        self._platform_com_local = tuple(self._com_local[0].tolist())
         self._masses = np.array([mass for mass, _, _ in inertias])
         self._inertias = np.array([inertia for _, _, inertia in inertias])
         self._drives = []
@@ -490,6 +507,7 @@ class Rss6PlantSim:
         self._applied_force = np.zeros((N_BODIES, 3))
         self._applied_torque = np.zeros((N_BODIES, 3))
         self._point_sets = self._define_point_sets()
+        self._crank_maps = _crank_maps(self.robot.motor_frames_B)
 
     def _define_point_sets(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Body points used each step: (0-based body indices, points in the body frames).
@@ -536,14 +554,12 @@ class Rss6PlantSim:
         self._coords = coords = self._reference + np.asarray(data.GetODE2Coordinates())[columns]
         self._rates = rates = np.asarray(data.GetODE2Coordinates_t())[columns]
         self._bodies = None
-        cranks = slice(1, 1 + N_LEGS)
-        ep = coords[cranks, 3:]
-        crank_x = _rotation_from_ep(ep)[:, :, 0]
-        frames = self.robot.motor_frames_B
-        self._crank_angle = np.arctan2((crank_x * frames[:, :, 2]).sum(axis=1),
-                                       (crank_x * frames[:, :, 0]).sum(axis=1))
-        omega = _angular_from_ep(ep, rates[cranks, 3:])
-        self._crank_rate = -(omega * frames[:, :, 1]).sum(axis=1)
+        ep = coords[1:1 + N_LEGS, 3:]
+        angle_map, rate_map = self._crank_maps
+        sine_cosine = np.einsum("ni,nik->nk", (ep[:, :, None] * ep[:, None, :]).reshape(N_LEGS, 16),
+                                angle_map)
+        self._crank_angle = np.arctan2(sine_cosine[:, 0], sine_cosine[:, 1])
+        self._crank_rate = np.einsum("ni,nij,nj->n", ep, rate_map, rates[1:1 + N_LEGS, 3:])
         self._present_ticks = mx64.position_register(self._crank_angle, self.servo)
 
     def _body_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -563,9 +579,9 @@ class Rss6PlantSim:
     def _crank_acceleration(self) -> np.ndarray:
         """Crank angular accelerations (rad/s², about −y_m) at the present state."""
         columns = self._state_columns[1:1 + N_LEGS, 3:]
-        accelerations = self._mbs.systemData.GetODE2Coordinates_tt()[columns]
-        alpha = _angular_from_ep(self._coords[1:1 + N_LEGS, 3:], accelerations)
-        return -(alpha * self.robot.motor_frames_B[:, :, 1]).sum(axis=1)
+        accelerations = np.asarray(self._mbs.systemData.GetODE2Coordinates_tt())[columns]
+        ep = self._coords[1:1 + N_LEGS, 3:]
+        return np.einsum("ni,nij,nj->n", ep, self._crank_maps[1], accelerations)
 
     def body_point_B(self, body_index: int, point_local: np.ndarray) -> np.ndarray:
         """Position in B of a point given in a body frame (0-based body index)."""
@@ -589,15 +605,36 @@ class Rss6PlantSim:
                 ((self._crank_angle - self._crank_home) ** 2).sum())
         return kinetic, gravity, spring
 
-    def _platform_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """Platform pose y (6,) and twist (origin velocity, angular velocity in B) (6,)."""
-        ep, rates = self._coords[:1, 3:], self._rates[:1]
-        rotation = _rotation_from_ep(ep)[0]
-        omega = _angular_from_ep(ep, rates[:, 3:])[0]
-        offset = rotation @ -self._com_local[0]
-        origin = self._coords[0, :3] + offset
-        pose = np.concatenate([origin, rpy_from_rotation(rotation)])
-        return pose, np.concatenate([rates[0, :3] + cross3(omega, offset), omega])
+    def _platform_state(self) -> tuple[list, list]:
+        """Platform pose y and twist (origin velocity, angular velocity in B), 6 each.
+
+        Scalar arithmetic on the platform's 7 + 7 coordinates (cheaper than array calls).
+        """
+        x, y, z, p0, p1, p2, p3 = self._coords[0].tolist()
+        vx, vy, vz, d0, d1, d2, d3 = self._rates[0].tolist()
+        # ω = 2 G(p) ṗ with the coordinates as they are (as for every body)
+        wx = 2.0 * (-p1 * d0 + p0 * d1 - p3 * d2 + p2 * d3)
+        wy = 2.0 * (-p2 * d0 + p3 * d1 + p0 * d2 - p1 * d3)
+        wz = 2.0 * (-p3 * d0 - p2 * d1 + p1 * d2 + p0 * d3)
+        scale = 1.0 / (p0 * p0 + p1 * p1 + p2 * p2 + p3 * p3)
+        r00 = (p0 * p0 + p1 * p1 - p2 * p2 - p3 * p3) * scale
+        r10 = 2.0 * (p1 * p2 + p0 * p3) * scale
+        r20 = 2.0 * (p1 * p3 - p0 * p2) * scale
+        r01 = 2.0 * (p1 * p2 - p0 * p3) * scale
+        r11 = (p0 * p0 - p1 * p1 + p2 * p2 - p3 * p3) * scale
+        r21 = 2.0 * (p2 * p3 + p0 * p1) * scale
+        r02 = 2.0 * (p1 * p3 + p0 * p2) * scale
+        r12 = 2.0 * (p2 * p3 - p0 * p1) * scale
+        r22 = (p0 * p0 - p1 * p1 - p2 * p2 + p3 * p3) * scale
+        cx, cy, cz = self._platform_com_local
+        ox = -(r00 * cx + r01 * cy + r02 * cz)      # R · (−COM): COM to the frame origin
+        oy = -(r10 * cx + r11 * cy + r12 * cz)
+        oz = -(r20 * cx + r21 * cy + r22 * cz)
+        pose = [x + ox, y + oy, z + oz, math.atan2(r21, r22),
+                math.asin(max(-1.0, min(1.0, -r20))), math.atan2(r10, r00)]
+        twist = [vx + wy * oz - wz * oy, vy + wz * ox - wx * oz, vz + wx * oy - wy * ox,
+                 wx, wy, wz]
+        return pose, twist
 
     # ------------------------------------------------------------ drive and loads
 
@@ -771,37 +808,39 @@ class Rss6PlantSim:
 
     @property
     def outputs(self) -> dict[str, np.ndarray]:
-        """All outputs of the present state by base name (computed on first access)."""
-        for group in tuple(self._stale):
-            self._refresh(group)
-        return self._outputs
+        """All outputs of the present state by base name, as new arrays."""
+        return {base: self.output(base) for base in OUTPUTS}
 
     def output(self, base: str) -> np.ndarray:
-        """One output array by base name (e.g. ``"pose"``), computing only its group.
+        """One output by base name (e.g. ``"pose"``) as a new array (int64 for registers)."""
+        return np.array(self.output_values(base), dtype=_OUTPUT_DTYPES[base])
 
-        The array is the plant's own; it is overwritten by the next step's values.
+    def output_values(self, base: str) -> list:
+        """One output by base name as a list of Python numbers, computing only its group.
+
+        Outputs are computed lazily: a step only marks them stale, and a master reads a
+        few of them. The list is the plant's own (do not modify); the next step replaces it.
         """
         group = _OUTPUT_GROUP_OF[base]
         if group in self._stale:
             self._refresh(group)
-        return self._outputs[base]
+        return self._values[base]
 
     def _refresh(self, group: str) -> None:
-        """Compute one output group from the present state (outputs are computed lazily:
-        a step only marks them stale, and a master reads a few of them)."""
+        """Compute one output group from the present state."""
         self._stale.discard(group)
-        out = self._outputs
         if group == "state":
             self._state_outputs()
         elif group == "constraint_error":
-            out["constraint_error"][0] = self._constraint_error()
+            self._values["constraint_error"] = [self._constraint_error()]
         elif group == "true_wrench":
-            out["true_wrench"][:] = self._true_wrench(self._platform_state()[0])
+            self._values["true_wrench"] = self._true_wrench(
+                np.array(self._platform_state()[0])).tolist()
 
     def _state_outputs(self) -> None:
-        out = self._outputs
-        out["pose"][:], out["twist"][:] = self._platform_state()
-        out["joint_angle"][:] = self._crank_angle
+        values = self._values
+        values["pose"], values["twist"] = self._platform_state()
+        values["joint_angle"] = self._crank_angle.tolist()
         if self.drive == "servo":
             current = mx64.motor_current(self._voltage, self._crank_rate, self.motor)
             connector_torque = self._drive_offset - self._drive_damping * self._crank_rate
@@ -810,22 +849,22 @@ class Rss6PlantSim:
             connector_torque = (self.spring_stiffness * (self._crank_home - self._crank_angle)
                                 - self.spring_damping * self._crank_rate)
         reflected = self.motor.reflected_inertia_kgm2 if self.rotor_inertia else 0.0
-        out["joint_torque"][:] = connector_torque - reflected * self._crank_acceleration()
-        out["motor_torque"][:] = self.motor.torque_per_current_Nm_per_A * current
-        out["dxl_present_position"][:] = self._present_ticks
-        out["dxl_present_speed"][:] = mx64.speed_register(self._crank_rate, self.servo)
-        out["dxl_present_load"][:] = mx64.load_register(current, self.motor, self.servo)
-        out["dxl_current"][:] = mx64.current_register(current, self.servo)
+        values["joint_torque"] = (connector_torque
+                                  - reflected * self._crank_acceleration()).tolist()
+        values["motor_torque"] = (self.motor.torque_per_current_Nm_per_A * current).tolist()
+        values["dxl_present_position"] = self._present_ticks.tolist()
+        (values["dxl_present_speed"], values["dxl_present_load"],
+         values["dxl_current"]) = mx64.status_registers(self._crank_rate, current, self.motor,
+                                                        self.servo)
         if self._contacts:
-            out["contact_force"][:] = sum((f for _, _, f in self._contacts), np.zeros(3))
-            out["contact_point"][:] = np.average(
+            values["contact_force"] = sum((f for _, _, f in self._contacts), np.zeros(3)).tolist()
+            values["contact_point"] = np.average(
                 [p for _, p, _ in self._contacts], axis=0,
-                weights=[np.linalg.norm(f) for _, _, f in self._contacts])
+                weights=[np.linalg.norm(f) for _, _, f in self._contacts]).tolist()
         else:
-            out["contact_force"][:] = 0.0
-            out["contact_point"][:] = 0.0
-        out["applied_wrench"][:3] = self.inputs["ext_force"]
-        out["applied_wrench"][3:] = self.inputs["ext_torque"]
+            values["contact_force"] = values["contact_point"] = [0.0, 0.0, 0.0]
+        values["applied_wrench"] = self.inputs["ext_force"].tolist() \
+            + self.inputs["ext_torque"].tolist()
 
     def _true_wrench(self, pose: np.ndarray) -> np.ndarray:
         """Scenario wrench plus contact force, projected on the platform."""
@@ -885,7 +924,10 @@ class Rss6PlantSim:
             not whole, ``ext_body`` outside 0..13.
         """
         base, where = self._lookup(name, True)
-        values = [float(v) for v in np.ravel(value)] if np.ndim(value) else [float(value)]
+        if isinstance(value, np.ndarray):
+            values = value.astype(float).ravel().tolist()
+        else:
+            values = [float(v) for v in np.ravel(value)] if np.ndim(value) else [float(value)]
         if len(values) != where.stop - where.start:
             raise PlantError(f"{name}: expected {where.stop - where.start} values, got {len(values)}")
         if not all(math.isfinite(v) for v in values):
@@ -897,6 +939,7 @@ class Rss6PlantSim:
         if base == "ext_body" and not all(BODY_NONE <= v < BODY_FIRST_ROD + N_LEGS for v in values):
             raise PlantError(f"{name}: body index must be 0 (none), 1 (platform), 2..7 (cranks) "
                              f"or 8..13 (rods), got {value!r}")
-        if base != "dxl_goal_position" and self._stale:
-            self.outputs           # the present outputs still see the inputs they were made with
+        if base != "dxl_goal_position":
+            for group in tuple(self._stale):   # the present outputs keep the inputs they saw
+                self._refresh(group)
         self.inputs[base][where] = values

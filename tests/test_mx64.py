@@ -97,3 +97,22 @@ def test_linear_drive_is_exact_at_the_operating_speed(constants, voltage, speed)
         + mx64.friction_torque(np.array([speed]), motor, stiction)
     np.testing.assert_allclose(offset - damping * speed, exact, rtol=1e-12, atol=1e-12)
     assert damping[0] >= 0.0
+
+
+def test_status_registers_equal_the_array_conversions(constants):
+    _, motor, servo = constants
+    rng = np.random.default_rng(3)
+    # speeds past the 1023 LSB range, currents past the limit, exact zeros, both signs,
+    # and values on the rounding boundaries (half an LSB)
+    speeds = np.concatenate([rng.uniform(-15.0, 15.0, 594), np.zeros(6),
+                             (np.arange(6) - 2.5) * servo.speed_unit_rad_s])
+    currents = np.concatenate([rng.uniform(-6.0, 6.0, 594), np.zeros(6),
+                               (np.arange(6) - 2.5) * servo.current_unit_A])
+    for qdot, current in zip(speeds.reshape(-1, 6), currents.reshape(-1, 6)):
+        speed, load, current_register = mx64.status_registers(qdot, current, motor, servo)
+        assert speed == mx64.speed_register(qdot, servo).tolist()
+        assert load == mx64.load_register(current, motor, servo).tolist()
+        assert current_register == mx64.current_register(current, servo).tolist()
+    saturated = mx64.status_registers(np.full(6, 50.0), np.full(6, -1e3), motor, servo)
+    assert {v & mx64.MAGNITUDE_MAX for v in saturated[0]} == {mx64.MAGNITUDE_MAX}
+    assert set(saturated[2]) <= {0, mx64.REGISTER_MAX}

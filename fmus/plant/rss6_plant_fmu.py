@@ -135,7 +135,6 @@ class Rss6Plant(Fmi2Slave):
         self.output_names: list[tuple[str, int]] = []   # flat output index -> (base, index)
         self.output_index: dict[str, dict[int, int]] = {"Real": {}, "Integer": {}}
         self.input_index: dict[str, dict[int, tuple[str, int]]] = {"Real": {}, "Integer": {}}
-        self.outputs_read: dict[str, list] = {}         # this step's outputs read so far
         self.read_plans: dict[tuple, object] = {}       # (kind, vrs) -> read plan or False
         self.inputs_changed: set[str] = set()
         self.plant = None
@@ -207,10 +206,7 @@ class Rss6Plant(Fmi2Slave):
 
     def _output_list(self, base: str) -> list:
         """This step's values of one output (computed by the plant on first read)."""
-        values = self.outputs_read.get(base)
-        if values is None:
-            values = self.outputs_read[base] = self.plant.output(base).tolist()
-        return values
+        return self.plant.output_values(base)
 
     def _fast_outputs(self, vrs, kind: str):
         """This step's outputs by value reference if all vrs are outputs of ``kind``, else None.
@@ -330,7 +326,6 @@ class Rss6Plant(Fmi2Slave):
             self._fail(f"do_step at t = {current_time}: {error}")
             self.log(traceback.format_exc(), status=Fmi2Status.error, category="logStatusError")
             return False
-        self.outputs_read = {}
         return True
 
     def terminate(self):
