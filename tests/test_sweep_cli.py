@@ -77,3 +77,4 @@ def test_missing_scenario_of_a_master_study_exits_2_naming_it(tmp_path):
     done = sweep(study, "--workers", 1, "--out", tmp_path / "out")
     assert done.returncode == 2
     assert "no scenario file" in done.stderr and "no_such_scenario.toml" in done.stderr
+    assert "dask dashboard" not in done.stdout   # stopped before starting a cluster

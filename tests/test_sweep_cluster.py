@@ -140,3 +140,16 @@ def test_killed_worker_loses_no_run(cluster, tmp_path):
     assert len({r["worker"] for r in result.records}) == 2   # the dead worker had done some
     expected = run_study(study, tmp_path / "here")
     assert result.table.read_text() == expected.table.read_text()
+
+
+def test_rss6_sweep_runs_unchanged_on_a_remote_scheduler(cluster, tmp_path):
+    client, _ = cluster
+    study = write_study(tmp_path, samples=2, steps=20_000)
+    done = subprocess.run([sys.executable, "-m", "rss6.cli", "sweep", str(study.source),
+                           "--scheduler", client.scheduler.address, "--out", str(tmp_path / "cli")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "probe_cluster: 8/8 runs (0 failed)" in done.stderr
+    here = run_study(study, tmp_path / "here")
+    assert (tmp_path / "cli" / "results.csv").read_text() == here.table.read_text()
+    assert len(client.scheduler_info()["workers"]) == 2   # the CLI left the cluster running

@@ -31,8 +31,8 @@ def run(args: argparse.Namespace) -> int:
     from .cluster import dask_client
     from .plots import draw_plots
     from .report import study_report
-    from .runner import run_study
-    from .study import StudyError, load_study
+    from .runner import check_scenario_targets, run_study
+    from .study import SCENARIO_RUNNERS, StudyError, load_study
 
     try:
         study = load_study(args.study)
@@ -42,14 +42,16 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         print(f"rss6 sweep: --workers must be at least 1, got {args.workers}", file=sys.stderr)
         return 2
+    try:   # a scenario that cannot run stops the study before a cluster starts
+        if study.runner in SCENARIO_RUNNERS:
+            check_scenario_targets(study)
+    except (StudyError, CosimError) as error:
+        print(f"rss6 sweep: {error}", file=sys.stderr)
+        return 2
     out_dir = args.out if args.out is not None else DEFAULT_OUT / study.name
     with dask_client(args.scheduler, args.workers) as client:
         print(f"dask dashboard: {client.dashboard_link}", flush=True)
-        try:
-            result = run_study(study, out_dir, client, progress=sys.stderr)
-        except (StudyError, CosimError) as error:   # the scenario is unusable: nothing ran
-            print(f"rss6 sweep: {error}", file=sys.stderr)
-            return 2
+        result = run_study(study, out_dir, client, progress=sys.stderr)
     report = study_report(study, result.records)
     (out_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     plots = draw_plots(study, result.records, out_dir)
