@@ -13,8 +13,10 @@ from controller.cascade import (CascadeConfigurationError, CascadeController, Ca
 from controller.core import ControllerCore
 from models.params import load_robot
 
-# The ideal servo plant below has no static deflection, so there is nothing to compensate.
-ROBOT = load_robot(overrides={"controller.deflection_compensation": 0.0})
+# The ideal servo plant below has no static deflection, so there is nothing to compensate;
+# the monitor's timing is tested unfiltered (the filter has its own test).
+ROBOT = load_robot(overrides={"controller.deflection_compensation": 0.0,
+                              "controller.filter.current_time_constant": 0.0})
 PERIOD_S = ROBOT["bus.control_period_s"]
 HOME = ROBOT.home_pose
 CORE = ControllerCore(ROBOT)
