@@ -92,6 +92,11 @@ class _Binding:
         self.input_values: list = []
         self.output_values: list = []
         self.outputs_stale = False  # stepped since its outputs were last read
+        # outputs only the recorder needs: read at recording times only
+        self.recorded_names: list[str] = []
+        self.recorded_group: VariableGroup | None = None
+        self.recorded_values: list = []
+        self.recorded_stale = False
         self.sources: list[_Binding] = []  # bindings whose outputs feed this one
         self.step_wall_time_s = 0.0
         self.exchange_wall_time_s = 0.0
@@ -103,6 +108,14 @@ class _Binding:
             self.output_values = self.slave.get(self.output_group)
             self.exchange_wall_time_s += wallclock.perf_counter() - started
             self.outputs_stale = False
+
+    def refresh_recorded(self) -> None:
+        """Read the recorder-only outputs if the slave stepped since they were last read."""
+        if self.recorded_stale:
+            started = wallclock.perf_counter()
+            self.recorded_values = self.slave.get(self.recorded_group)
+            self.exchange_wall_time_s += wallclock.perf_counter() - started
+            self.recorded_stale = False
 
     def output_index(self, variable: str) -> int:
         if variable not in self.output_names:
@@ -279,9 +292,9 @@ class Execution:
         for qualified in names:
             binding, variable = self._variable(
                 qualified, ("input", "output", "local", "parameter", "calculatedParameter"))
-            if variable not in binding.input_names:
+            if variable not in binding.input_names + binding.output_names + binding.recorded_names:
                 # outputs, and inputs nothing drives (they keep their start value), are read
-                binding.output_index(variable)
+                binding.recorded_names.append(variable)
             self._recorded.append(qualified)
         self._record_every = int(every_ticks)
 
@@ -314,6 +327,7 @@ class Execution:
             # outputs are read when a consumer or the recorder needs them, not after every
             # step: a slave stepping faster than its readers is read only as often as they
             binding.outputs_stale = binding.output_group is not None
+            binding.recorded_stale = binding.recorded_group is not None
 
         try:
             for binding in ordered:
@@ -328,6 +342,8 @@ class Execution:
                     binding.output_values = binding.slave.get(binding.output_group)
                     if algorithm.initial_outputs == "zero":
                         binding.output_values = [type(v)(0) for v in binding.output_values]
+                if binding.recorded_group is not None:
+                    binding.recorded_values = binding.slave.get(binding.recorded_group)
                 if binding.input_group is not None:
                     binding.input_values = binding.slave.get(binding.input_group)
             accessors = self._accessors(columns)
@@ -336,10 +352,7 @@ class Execution:
             while tick < stop_tick:
                 record_now = tick % self._record_every == 0
                 if record_now:
-                    for binding in ordered:
-                        current = binding
-                        binding.refresh_outputs()
-                    outputs = {b.name: b.output_values for b in ordered}
+                    outputs = self._snapshot(ordered)
                 algorithm.do_tick(tick, h, ordered, step)
                 if record_now:
                     rows.append(self._row(start_time_s + tick * h, accessors, outputs))
@@ -354,11 +367,7 @@ class Execution:
                         wallclock.sleep(-lateness)
                 if progress is not None and tick % progress_every == 0:
                     progress(tick, stop_tick)
-            for binding in ordered:
-                current = binding
-                binding.refresh_outputs()
-            rows.append(self._row(start_time_s + tick * h, accessors,
-                                  {b.name: b.output_values for b in ordered}))
+            rows.append(self._row(start_time_s + tick * h, accessors, self._snapshot(ordered)))
             report.wall_time_s = wallclock.perf_counter() - wall_start
         except Exception as error:  # noqa: BLE001 - any failure ends the run, results kept
             reason = f"{type(error).__name__}: {error}"
@@ -384,6 +393,9 @@ class Execution:
             by_name = dict(zip(binding.input_names, binding.input_sources))
             binding.input_names = list(binding.input_group.names)
             binding.input_sources = [by_name[n] for n in binding.input_names]
+        if binding.recorded_names:
+            binding.recorded_group = binding.slave.group(binding.recorded_names)
+            binding.recorded_names = list(binding.recorded_group.names)
         if binding.output_names:
             binding.output_group = binding.slave.group(binding.output_names)
             permutation = [binding.output_names.index(n) for n in binding.output_group.names]
@@ -401,21 +413,32 @@ class Execution:
             columns.append((qualified, component, variable, info.type))
         return columns
 
-    def _accessors(self, columns) -> list[tuple[bool, str, int]]:
-        """Per recorded column: (is_input, component, index into its value list)."""
+    def _accessors(self, columns) -> list[tuple[int, str, int]]:
+        """Per recorded column: (0 input | 1 output | 2 recorder-only output, component,
+        index into that value list)."""
         accessors = []
         for _, component, variable, _ in columns:
             binding = self._bindings[component]
-            if variable in binding.input_names:
-                accessors.append((True, component, binding.input_names.index(variable)))
-            else:
-                accessors.append((False, component, binding.output_names.index(variable)))
+            for kind, names in enumerate((binding.input_names, binding.output_names,
+                                          binding.recorded_names)):
+                if variable in names:
+                    accessors.append((kind, component, names.index(variable)))
+                    break
         return accessors
 
-    def _row(self, t_s: float, accessors, outputs: dict[str, list]) -> tuple:
+    @staticmethod
+    def _snapshot(ordered: list[_Binding]) -> dict[str, tuple[list, list]]:
+        """Every binding's current (outputs, recorder-only outputs), read if stale."""
+        for binding in ordered:
+            binding.refresh_outputs()
+            binding.refresh_recorded()
+        return {b.name: (b.output_values, b.recorded_values) for b in ordered}
+
+    def _row(self, t_s: float, accessors, snapshot: dict[str, tuple[list, list]]) -> tuple:
+        """A row: outputs from `snapshot` (taken at ``t_s``), inputs as applied from ``t_s``."""
         bindings = self._bindings
-        return (t_s,) + tuple(bindings[c].input_values[i] if is_input else outputs[c][i]
-                              for is_input, c, i in accessors)
+        return (t_s,) + tuple(bindings[c].input_values[i] if kind == 0 else
+                              snapshot[c][kind - 1][i] for kind, c, i in accessors)
 
     @staticmethod
     def _to_array(columns, rows: list[tuple]) -> np.ndarray:
