@@ -78,6 +78,7 @@ def cluster(tmp_path):
         workers = [start(DASK[:-1] + ["distributed.cli.dask_worker", "--scheduler-file",
                                       str(scheduler_file), "--nthreads", "1", "--no-nanny",
                                       "--host", "127.0.0.1", "--no-dashboard",
+                                      "--name", f"w{i}",
                                       "--local-directory", str(tmp_path / f"w{i}")], log)
                    for i in range(2)]
         processes += workers
@@ -126,9 +127,13 @@ def test_killed_worker_loses_no_run(cluster, tmp_path):
         while records_written(out) < 4:
             assert time.monotonic() < deadline and thread.is_alive(), "study made no progress"
             time.sleep(0.02)
-        victim = workers[0]
-        os.killpg(victim.pid, signal.SIGKILL)
-        victim.wait()
+        address = {info["name"]: address
+                   for address, info in client.scheduler_info()["workers"].items()}
+        in_flight = []
+        while not in_flight:   # the victim is running a task right now
+            in_flight = list(client.processing(workers=[address["w0"]])[address["w0"]])
+        os.killpg(workers[0].pid, signal.SIGKILL)
+        workers[0].wait()
         done_at_kill = records_written(out)
     finally:
         thread.join(timeout=120)
@@ -137,7 +142,9 @@ def test_killed_worker_loses_no_run(cluster, tmp_path):
     assert done_at_kill < 24
     assert [r["run_id"] for r in result.records] == list(range(24))
     assert not result.failed, result.failed
-    assert len({r["worker"] for r in result.records}) == 2   # the dead worker had done some
+    assert {r["worker"] for r in result.records} == {address["w0"], address["w1"]}
+    lost_ids = {int(key.split("-")[-2]) for key in in_flight}
+    assert address["w1"] in {result.records[i]["worker"] for i in lost_ids}   # retried there
     expected = run_study(study, tmp_path / "here")
     assert result.table.read_text() == expected.table.read_text()
 
