@@ -108,7 +108,7 @@ def run_sets(study: Study, run: Run, nominal_robot: Mapping[str, Any]) -> dict[s
         parameter's targets, with every ``robot.<key>`` target gathered into one
         ``plant.robot_overrides`` entry: a JSON object of dotted keys to values.
     """
-    sets = dict(study.sets or {})
+    sets = dict(study.sets)
     overrides: dict[str, Any] = {}
     for parameter in study.parameters:
         value = run.values[parameter.name]

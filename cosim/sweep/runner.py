@@ -61,7 +61,7 @@ def check_scenario_targets(study: Study) -> dict[str, Path]:
         variables = fmu_variables(fmus)
     except ValueError as error:
         raise StudyError(f"{where}: scenario {study.scenario.name}: {error}") from None
-    targets = {f"sets.{key}": key for key in study.sets or {}}
+    targets = {f"sets.{key}": key for key in study.sets}
     targets.update({f"parameters.{p.name}.set": target for p in study.parameters
                     for target in p.targets if not target.startswith(ROBOT_PREFIX)})
     if any(target.startswith(ROBOT_PREFIX) for p in study.parameters for target in p.targets):

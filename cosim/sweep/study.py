@@ -31,7 +31,7 @@ from __future__ import annotations
 import importlib
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -144,7 +144,7 @@ class Study:
     plots: tuple[Plot, ...] = ()
     samples: int = 1
     seed: int = 0
-    sets: dict[str, str] | None = None
+    sets: dict[str, str] = field(default_factory=dict)
     runner: str = DEFAULT_RUNNER
     prediction: str | None = None
     source: Path | None = None
