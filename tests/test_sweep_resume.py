@@ -89,3 +89,14 @@ def test_seeded_study_rerun_gives_an_identical_table(tmp_path):
     reseeded = run_study(load(tmp_path, STUDY.replace("seed = 5", "seed = 6")), tmp_path / "third")
     assert second.table.read_text() == first.table.read_text()
     assert reseeded.table.read_text() != first.table.read_text()
+
+
+def test_changed_figures_or_fixed_sets_rerun_every_run(tmp_path):
+    out = tmp_path / "out"
+    run_study(load(tmp_path), out)
+    more = STUDY.replace('peak_m = "peak_m"', 'peak_m = "peak_m"\nfinal_m = "final_m"')
+    assert run_study(load(tmp_path, more), out).executed == 6
+    longer = more + '\n[sets]\n"probe.steps" = 30000\n'
+    result = run_study(load(tmp_path, longer), out)
+    assert result.executed == 6
+    assert all(r["final_m"] is not None for r in result.records if r["status"] == "ok")

@@ -30,16 +30,25 @@ class Run:
         Position in the design (0-based), the row order of the results table.
     values : dict
         Parameter column -> value (a plain Python number, string or boolean).
+    fingerprint : str
+        Hash of what the run's result depends on in the study file (:func:`run_fingerprint`):
+        a resumed study reuses a result only when it matches.
     """
 
     run_id: int
     values: dict[str, Any]
+    fingerprint: str
 
-    @property
-    def fingerprint(self) -> str:
-        """Hash of the run's values: a resumed study reuses a result only for the same values."""
-        text = json.dumps(self.values, sort_keys=True)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+def run_fingerprint(study: Study, values: dict[str, Any]) -> str:
+    """Hash of a run's values and of the study entries that give them meaning: scenario path,
+    runner, fixed sets, figures, and each parameter's targets and scaling. (Editing the
+    scenario file itself is not seen: use a new output folder then.)"""
+    context = {"scenario": str(study.scenario), "runner": study.runner, "sets": study.sets,
+               "figures": study.figures, "values": values,
+               "targets": {p.name: [list(p.targets), p.scale] for p in study.parameters}}
+    text = json.dumps(context, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def grid_axis(parameter: Parameter) -> list[Any]:
@@ -80,8 +89,9 @@ def design_runs(study: Study) -> list[Run]:
     for run_id in range(count):
         point = dict(zip((p.name for p in grid), points[run_id // study.samples]))
         drawn = {name: values[run_id] for name, values in draws.items()}
-        runs.append(Run(run_id=run_id, values={p.name: {**point, **drawn}[p.name]
-                                               for p in study.parameters}))
+        values = {p.name: {**point, **drawn}[p.name] for p in study.parameters}
+        runs.append(Run(run_id=run_id, values=values,
+                        fingerprint=run_fingerprint(study, values)))
     return runs
 
 
