@@ -28,6 +28,7 @@ from rss6.paths import FMU_BUILD_DIR
 
 STEP_S = 1e-3
 CIRCLE_RATE_RAD_S = 2.0
+REPEATS = 3                 # interleaved FMU / standalone runs; the fastest of each is reported
 FMU_PATH = FMU_BUILD_DIR / "Rss6Plant.fmu"
 
 
@@ -75,6 +76,17 @@ def run_fmu(goal_ticks: np.ndarray) -> tuple[float, float, dict[str, np.ndarray]
     return wall_s, cpu_s, {name: recorded[:, 6 * i:6 * i + 6] for i, name in enumerate(truth)}
 
 
+def run_standalone(robot, goal_ticks: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """Wall and CPU time per step (s) of one ``SolveDynamic`` of the motion, final pose."""
+    plant = Rss6PlantSim(robot)
+    plant.setup(circle_pose(robot.home_pose, 0.0))
+    start, start_cpu = time.perf_counter(), time.process_time()
+    plant.solve_standalone(goal_ticks, STEP_S)
+    wall_s = (time.perf_counter() - start) / len(goal_ticks)
+    cpu_s = (time.process_time() - start_cpu) / len(goal_ticks)
+    return wall_s, cpu_s, plant.get("pose")
+
+
 def torque_mismatch(robot, truth: dict[str, np.ndarray]) -> dict[str, float]:
     """RMS torque mismatches (% of the peak of u) along the recorded motion."""
     poses = truth["pose"]
@@ -98,6 +110,7 @@ def torque_mismatch(robot, truth: dict[str, np.ndarray]) -> dict[str, float]:
 def measure(args) -> dict:
     """Figures: wall and CPU time per step both ways, ratio, real-time factor, ID mismatch.
 
+    Each time is the fastest of ``REPEATS`` interleaved runs (one with ``--quick``).
     ``ratio`` and ``realtime_factor`` are wall-clock figures; on a machine shared with
     other jobs the CPU figures and ``load_average_1min`` say how much of the wall time was
     this benchmark's.
@@ -109,18 +122,21 @@ def measure(args) -> dict:
     goal_ticks = np.array([mx64.position_register(
         core.ik(circle_pose(robot.home_pose, (k + 1) * STEP_S))[6::3], servo)
         for k in range(steps)])
-    fmu_step_s, fmu_cpu_s, truth = run_fmu(goal_ticks)
-    plant = Rss6PlantSim(robot)
-    plant.setup(circle_pose(robot.home_pose, 0.0))
-    start, start_cpu = time.perf_counter(), time.process_time()
-    plant.solve_standalone(goal_ticks, STEP_S)
-    standalone_step_s = (time.perf_counter() - start) / steps
-    standalone_cpu_s = (time.process_time() - start_cpu) / steps
-    same_motion = bool(np.allclose(plant.get("pose"), truth["pose"][-1], atol=1e-9))
+    repeats = 1 if args.quick else REPEATS
+    fmu_runs, standalone_runs, same_motion = [], [], True
+    for _ in range(repeats):          # interleaved, so slow phases of other load hit both
+        fmu_wall_s, fmu_run_cpu_s, truth = run_fmu(goal_ticks)
+        fmu_runs.append((fmu_wall_s, fmu_run_cpu_s))
+        wall_s, cpu_s, final_pose = run_standalone(robot, goal_ticks)
+        standalone_runs.append((wall_s, cpu_s))
+        same_motion &= bool(np.allclose(final_pose, truth["pose"][-1], atol=1e-9))
+    fmu_step_s, fmu_cpu_s = (min(column) for column in zip(*fmu_runs))
+    standalone_step_s, standalone_cpu_s = (min(column) for column in zip(*standalone_runs))
     ratio = fmu_step_s / standalone_step_s
     realtime_factor = STEP_S / fmu_step_s
     return {
         "steps": steps,
+        "repeats": repeats,
         "fmu_step_us": fmu_step_s * 1e6,
         "standalone_step_us": standalone_step_s * 1e6,
         "ratio": ratio,

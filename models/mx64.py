@@ -289,12 +289,19 @@ def status_registers(qdot_rad_s: np.ndarray, current_A: np.ndarray, motor: Motor
     limit, current_unit = motor.current_limit_A, servo.current_unit_A
     speed_out, load_out, current_out = [], [], []
     for direction, speed, current in zip(servo.direction.tolist(), speeds, currents):
-        for value, unit, out in ((direction * speed, speed_unit, speed_out),
-                                 (direction * current / limit, load_unit, load_out)):
-            magnitude = min(round(abs(value) / unit), MAGNITUDE_MAX)
-            out.append(magnitude + DIRECTION_BIT if value < 0.0 and magnitude > 0 else magnitude)
-        current_out.append(min(max(CURRENT_ZERO + round(direction * current / current_unit), 0),
-                               REGISTER_MAX))
+        value = direction * speed
+        magnitude = round(abs(value) / speed_unit)
+        if magnitude > MAGNITUDE_MAX:
+            magnitude = MAGNITUDE_MAX
+        speed_out.append(magnitude + DIRECTION_BIT if value < 0.0 and magnitude else magnitude)
+        value = direction * current / limit
+        magnitude = round(abs(value) / load_unit)
+        if magnitude > MAGNITUDE_MAX:
+            magnitude = MAGNITUDE_MAX
+        load_out.append(magnitude + DIRECTION_BIT if value < 0.0 and magnitude else magnitude)
+        register = CURRENT_ZERO + round(direction * current / current_unit)
+        current_out.append(0 if register < 0 else REGISTER_MAX if register > REGISTER_MAX
+                           else register)
     return speed_out, load_out, current_out
 
 

@@ -476,6 +476,7 @@ class Rss6PlantSim:
                 damping=self.spring_damping if spring else 0.0,
                 offset=self._crank_home[leg] - self._crank_start[leg] if spring else 0.0,
                 unlimitedRotations=False, show=False))
+        self._damping_set = [float("nan")] * N_LEGS       # the connectors' damping as last set
         self._forces = [mbs.CreateForce(itemNumber=b, loadVector=[0.0, 0.0, 0.0], show=False)
                         for b in bodies]
         self._torques = [mbs.CreateTorque(itemNumber=b, loadVector=[0.0, 0.0, 0.0], show=False)
@@ -649,13 +650,17 @@ class Rss6PlantSim:
                 self.inputs["dxl_goal_position"], measured_ticks, self._pid_integral,
                 self._pid_error, self.servo)
             self._pid_count += 1
-        voltage = mx64.joint_voltage(self._pwm, self.motor, self.servo)
-        offsets, damping = mx64.linear_drive(voltage, self._crank_rate, self.motor,
+            self._voltage = mx64.joint_voltage(self._pwm, self.motor, self.servo)
+        offsets, damping = mx64.linear_drive(self._voltage, self._crank_rate, self.motor,
                                              self.stiction_speed)
-        for drive, offset, coefficient in zip(self._drives, offsets, damping):
-            self._mbs.SetObjectParameter(drive, "torque", -offset)
-            self._mbs.SetObjectParameter(drive, "damping", coefficient)
-        self._voltage, self._drive_offset, self._drive_damping = voltage, offsets, damping
+        mbs, damping_set = self._mbs, self._damping_set
+        for leg, (drive, offset, coefficient) in enumerate(
+                zip(self._drives, (-offsets).tolist(), damping.tolist())):
+            mbs.SetObjectParameter(drive, "torque", offset)
+            if coefficient != damping_set[leg]:   # changes only at saturation and stiction
+                mbs.SetObjectParameter(drive, "damping", coefficient)
+                damping_set[leg] = coefficient
+        self._drive_offset, self._drive_damping = offsets, damping
 
     def _external_loads(self) -> tuple[np.ndarray, np.ndarray]:
         """Force and torque (13, 3) about each COM from the scenario wrench and the obstacle.
