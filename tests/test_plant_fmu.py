@@ -18,6 +18,30 @@ from rss6.paths import FMU_BUILD_DIR
 FMU_PATH = FMU_BUILD_DIR / "Rss6Plant.fmu"
 
 
+# fmpy's native logger proxy keeps ONE Python logger for the whole process (the last one
+# registered). A per-test logger would be called after it is garbage collected (a crash in a
+# later, unrelated FMU test), so the callbacks live as long as the process and route the
+# messages to the newest Instance.
+_MESSAGE_SINK: list[list] = []
+_CALLBACKS: list = []
+
+
+def _log_to_sink(environment, instance, status, category, message):
+    if _MESSAGE_SINK:
+        _MESSAGE_SINK[0].append((status, message.decode()))
+
+
+def _process_callbacks():
+    if not _CALLBACKS:
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(_log_to_sink)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(callbacks))
+        _CALLBACKS.append(callbacks)
+    return _CALLBACKS[0]
+
+
 class Instance:
     """An FMU2Slave with a logger that keeps the messages."""
 
@@ -25,12 +49,8 @@ class Instance:
         self.description = read_model_description(FMU_PATH)
         self.refs = {v.name: v.valueReference for v in self.description.modelVariables}
         self.messages = []
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(callbacks))
-        self.callbacks = callbacks
+        _MESSAGE_SINK[:] = [self.messages]
+        callbacks = _process_callbacks()
         self.fmu = FMU2Slave(guid=self.description.guid,
                              unzipDirectory=extract(FMU_PATH, unzipdir=tmp_path / "unzip"),
                              modelIdentifier=self.description.coSimulation.modelIdentifier,
@@ -43,9 +63,6 @@ class Instance:
         for name, value in (integers or {}).items():
             self.fmu.setInteger([self.refs[name]], [value])
         self.fmu.exitInitializationMode()
-
-    def _log(self, environment, instance, status, category, message):
-        self.messages.append((status, message.decode()))
 
     def errors(self):
         return [text for status, text in self.messages if status >= 3]
