@@ -3,13 +3,16 @@
 A fixed 16-run study (4 stiffnesses by 4 delays of the one-axis impedance probe,
 :mod:`cosim.sweep.probe`, each run a fixed amount of CPU work) runs on a local cluster of one
 worker, then of two. Cluster start-up and the workers' first imports are outside the timing;
-the timed part is :func:`cosim.sweep.run_study` from submission to the last row written, and
-of three repeats on the same cluster the fastest counts (one with ``--quick``).
+the timed part is :func:`cosim.sweep.run_study` from submission to the last row written. Both
+clusters stay up and the repeats alternate between them, so both see the same machine load;
+of three repeats per cluster the fastest counts (one with ``--quick``).
 
 Figures: ``speedup_2_workers`` = wall time with one worker / wall time with two;
-``overhead_fraction`` = (workers x wall time - summed run time) / summed run time with two
-workers, i.e. the share of worker time not spent inside runs (scheduling, transfer, journal,
-load imbalance); the same with one worker as ``overhead_fraction_1_worker``. The machine's
+``overhead_fraction`` = scheduler overhead with two workers: the summed gaps on each worker
+between the end of one run and the start of its next (result transfer, journal, scheduling),
+over the summed run time; ``idle_fraction_*`` = (workers x wall time - summed run time) /
+summed run time, all worker time outside runs (also the first dispatch and the idle tail
+while the last run finishes); each also for one worker. The machine's
 1-minute load average before and after is reported too: other processes on the cores take
 their share from the workers, and the speed-up with them.
 """
@@ -26,7 +29,7 @@ from cosim.sweep.probe import impedance_step
 
 RUNS = 16
 STEPS_PER_RUN = {"full": 600_000, "quick": 150_000}
-REPEATS = {"full": 3, "quick": 1}        # the fastest repeat counts (least disturbed)
+REPEATS = {"full": 3, "quick": 1}        # per worker count; the fastest counts (least disturbed)
 STUDY = {
     "study": {"name": "bench_sweep", "scenario": "wrench_static",
               "runner": "cosim.sweep.probe:impedance_step"},
@@ -36,20 +39,26 @@ STUDY = {
 }
 
 
-def timed_study(n_workers: int, steps: int, repeats: int, out_dir: Path) -> tuple[float, float]:
-    """Run the bench study ``repeats`` times on one fresh local cluster; returns the fastest
-    repeat's (wall time s, summed run time s)."""
-    study = parse_study({**STUDY, "sets": {"probe.steps": steps}})
-    timings = []
-    with dask_client(None, n_workers) as client:
-        client.run(impedance_step, None, {"probe.steps": "1"}, {})   # imports done beforehand
-        for repeat in range(repeats):
-            result = run_study(study, out_dir / f"repeat{repeat}", client)
-            if len(result.records) != RUNS or result.failed:
-                raise RuntimeError(f"bench study incomplete: {len(result.records)} of {RUNS} "
-                                   f"runs, failed: {result.failed}")
-            timings.append((result.wall_s, sum(record["task_s"] for record in result.records)))
-    return min(timings)
+def scheduling_gaps_s(records: list[dict]) -> float:
+    """Summed time each worker spent between the end of one run and the start of its next."""
+    gaps_s = 0.0
+    for worker in {record["worker"] for record in records}:
+        runs = sorted((r for r in records if r["worker"] == worker),
+                      key=lambda r: r["start_unix_s"])
+        gaps_s += sum(later["start_unix_s"] - (earlier["start_unix_s"] + earlier["task_s"])
+                      for earlier, later in zip(runs, runs[1:]))
+    return gaps_s
+
+
+def timed_study(client, study, out_dir: Path) -> tuple[float, float, float]:
+    """Run the bench study once on ``client``; returns (wall time s, summed run time s,
+    summed scheduling gaps s)."""
+    result = run_study(study, out_dir, client)
+    if len(result.records) != RUNS or result.failed:
+        raise RuntimeError(f"bench study incomplete: {len(result.records)} of {RUNS} runs, "
+                           f"failed: {result.failed}")
+    return (result.wall_s, sum(record["task_s"] for record in result.records),
+            scheduling_gaps_s(result.records))
 
 
 def measure(args: argparse.Namespace) -> dict:
@@ -58,13 +67,23 @@ def measure(args: argparse.Namespace) -> dict:
     figures: dict[str, float | int] = {"runs": RUNS, "repeats": repeats,
                                        "cpu_count": os.cpu_count(),
                                        "load_average_before": os.getloadavg()[0]}
-    with tempfile.TemporaryDirectory(prefix="rss6-bench-sweep-") as scratch:
-        for n_workers in (1, 2):
-            wall_s, task_s = timed_study(n_workers, steps, repeats, Path(scratch) / f"w{n_workers}")
-            label = f"{n_workers}_worker{'s' if n_workers > 1 else ''}"
-            figures[f"wall_s_{label}"] = wall_s
-            figures[f"run_s_mean_{label}"] = task_s / RUNS
-            figures[f"overhead_fraction_{label}"] = (n_workers * wall_s - task_s) / task_s
+    study = parse_study({**STUDY, "sets": {"probe.steps": steps}})
+    timings: dict[int, list[tuple[float, float, float]]] = {1: [], 2: []}
+    with tempfile.TemporaryDirectory(prefix="rss6-bench-sweep-") as scratch, \
+            dask_client(None, 1) as one, dask_client(None, 2) as two:
+        for client in (one, two):   # imports done before any timing
+            client.run(impedance_step, None, {"probe.steps": "1"}, {})
+        for repeat in range(repeats):   # alternate, so both see the same machine load
+            for n_workers, client in ((1, one), (2, two)):
+                timings[n_workers].append(
+                    timed_study(client, study, Path(scratch) / f"w{n_workers}-{repeat}"))
+    for n_workers, measured in timings.items():
+        wall_s, task_s, gaps_s = min(measured)
+        label = f"{n_workers}_worker{'s' if n_workers > 1 else ''}"
+        figures[f"wall_s_{label}"] = wall_s
+        figures[f"run_s_mean_{label}"] = task_s / RUNS
+        figures[f"overhead_fraction_{label}"] = gaps_s / task_s
+        figures[f"idle_fraction_{label}"] = (n_workers * wall_s - task_s) / task_s
     figures["load_average_after"] = os.getloadavg()[0]
     figures["speedup_2_workers"] = figures["wall_s_1_worker"] / figures["wall_s_2_workers"]
     figures["overhead_fraction"] = figures["overhead_fraction_2_workers"]

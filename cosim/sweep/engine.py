@@ -166,9 +166,11 @@ def execute_run(run: Run, sets: Mapping[str, str], scenario: Path, figures: Mapp
                 run_one: RunFunction) -> dict:
     """One task: run the scenario with ``sets`` and return the run's record (never raises
     for a failing run; the error is in the record). Besides the table's columns a record
-    holds ``fingerprint``, ``task_s`` (the run's own time, s) and ``worker`` (its address)."""
+    holds ``fingerprint``, ``task_s`` (the run's own time, s), ``start_unix_s`` (when it
+    started, s since the epoch) and ``worker`` (its address)."""
     worker = current_worker()
-    where = {"worker": worker.address if worker is not None else "in-process"}
+    where = {"worker": worker.address if worker is not None else "in-process",
+             "start_unix_s": time.time()}
     start_s = time.perf_counter()
     try:
         summary = run_one(scenario, sets, shipped_fmus(worker))
