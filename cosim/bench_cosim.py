@@ -8,10 +8,12 @@ Figures:
   splits into ``fmu_exchange_fraction`` (inside the FMUs' get/set calls) and
   ``master_own_fraction`` (the master's own Python).
 - ``vs_fmpy_ssp_ratio``: our wall time / fmpy.ssp.simulate_ssp's for the default system's
-  `.ssd`, same FMUs, same step (1 ms) and scheme (Jacobi). fmpy's SSP run starts every
-  connector at zero; the real controller refuses the zero servo registers this feeds it at its
-  second step (``fmpy_ssp_real_system`` says how), so the comparison runs the default
-  system's wiring with stub components (cosim.stubs) in both masters.
+  `.ssd`, same FMUs, same step and scheme (Jacobi). fmpy's SSP run starts every connector at
+  zero; the real controller refuses the zero servo registers this feeds it at its second step
+  (``fmpy_ssp_real_system`` says how), so the comparison runs the real plant and bus with a
+  stub controller (cosim.stubs) at 2 ms (the bus's period, fmpy has one step for all).
+  ``vs_fmpy_ssp_ratio_stubs`` is the same with every component a stub at 1 ms: the masters'
+  own cost, nearly nothing else.
 """
 from __future__ import annotations
 
@@ -24,6 +26,15 @@ from cosim.fmpy_ssp import simulate_like_fmpy, simulate_with_fmpy
 from cosim.paths import DEFAULT_SYSTEM, SCENARIO_DIR
 from cosim.runner import run_scenario
 from cosim.stubs import build_stub_fmu
+
+
+def _against_fmpy(stop_s: float, step_s: float, sources) -> tuple[float, float]:
+    """Wall times (ours, fmpy's) of the default system with `sources` swapped in."""
+    reference, fmpy_wall_s = simulate_with_fmpy(DEFAULT_SYSTEM, stop_s, step_s, sources)
+    names = [n for n in reference.dtype.names if n != "time"]
+    started = wallclock.perf_counter()
+    simulate_like_fmpy(DEFAULT_SYSTEM, stop_s, step_s, names, sources)
+    return wallclock.perf_counter() - started, fmpy_wall_s
 
 
 def measure(args) -> dict:
@@ -46,16 +57,14 @@ def measure(args) -> dict:
 
     with tempfile.TemporaryDirectory(prefix="rss6-bench-") as folder:
         stubs = {role: build_stub_fmu(role, Path(folder)) for role in CONTRACTS}
-        reference, fmpy_wall_s = simulate_with_fmpy(DEFAULT_SYSTEM, stop_s, 0.001, stubs)
-        names = [n for n in reference.dtype.names if n != "time"]
-        started = wallclock.perf_counter()
-        simulate_like_fmpy(DEFAULT_SYSTEM, stop_s, 0.001, names, stubs)
-        ours_wall_s = wallclock.perf_counter() - started
-    figures["stub_system_ours_wall_s"] = ours_wall_s
-    figures["stub_system_fmpy_ssp_wall_s"] = fmpy_wall_s
-    figures["vs_fmpy_ssp_ratio"] = ours_wall_s / fmpy_wall_s
-    figures["not_slower_than_fmpy_ssp"] = ours_wall_s <= fmpy_wall_s
-    # last: after fmpy's SSP run fails, fmpy leaves state behind that breaks later extractions
+        for label, sources, step_s in (("", {"controller": stubs["controller"]}, 0.002),
+                                       ("_stubs", stubs, 0.001)):
+            ours_wall_s, fmpy_wall_s = _against_fmpy(stop_s, step_s, sources)
+            figures[f"ours_wall_s{label}"] = ours_wall_s
+            figures[f"fmpy_ssp_wall_s{label}"] = fmpy_wall_s
+            figures[f"vs_fmpy_ssp_ratio{label}"] = ours_wall_s / fmpy_wall_s
+    figures["not_slower_than_fmpy_ssp"] = figures["vs_fmpy_ssp_ratio"] <= 1.0
+    # last: when it fails, fmpy's SSP run leaves its FMU instances allocated
     try:
         simulate_with_fmpy(DEFAULT_SYSTEM, 0.01, 0.002)
         figures["fmpy_ssp_real_system"] = "runs"

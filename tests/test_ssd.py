@@ -68,7 +68,7 @@ def test_packed_ssp_passes_fmpys_schema_validation(stubs, tmp_path):
     assert names == ["controller", "bus", "plant"]
 
 
-def _agreement(sources, stop_time_s, step_s):
+def _agreement(sources, stop_time_s, step_s, tolerance=1e-12):
     reference, _ = simulate_with_fmpy(DEFAULT_SYSTEM, stop_time_s, step_s, sources)
     names = [n for n in reference.dtype.names if n != "time"]
     ours = simulate_like_fmpy(DEFAULT_SYSTEM, stop_time_s, step_s, names, sources)
@@ -76,8 +76,18 @@ def _agreement(sources, stop_time_s, step_s):
     assert_allclose(ours["time"], reference["time"], atol=1e-12)
     for name in names:
         assert_allclose(ours[name].astype(float), reference[name].astype(float),
-                        rtol=1e-12, atol=1e-12, err_msg=name)
+                        rtol=tolerance, atol=tolerance, err_msg=name)
     return reference
+
+
+def test_fmpy_ssp_and_our_master_agree_on_the_real_plant_and_bus(stubs):
+    # the real controller refuses the zero registers of fmpy's first exchange (its FK finds
+    # them singular), so a stub takes its place; plant and bus are the real FMUs. fmpy
+    # accumulates time (t += h) where we take n * h, hence 1e-9 rather than 1e-12.
+    reference = _agreement({"controller": stubs["controller"]}, 0.1, 0.002, tolerance=1e-9)
+    # the plant moved under the stub's commands: the comparison is not of constants
+    assert np.ptp(reference["plant.pose[3]"]) > 1e-3
+    assert np.ptp(reference["bus.position[1]"]) > 1e-3
 
 
 def test_fmpy_ssp_and_our_master_agree_on_stub_components(stubs):
