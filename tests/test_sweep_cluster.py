@@ -8,10 +8,12 @@ import threading
 import time
 from pathlib import Path
 
+import dask
 import pytest
 from distributed import Client
 
 from cosim.sweep import load_study, run_study
+from cosim.sweep.cluster import dask_client
 from cosim.sweep.engine import JOURNAL_NAME, read_journal
 
 DASK = [sys.executable, "-m", "distributed.cli"]
@@ -160,3 +162,30 @@ def test_rss6_sweep_runs_unchanged_on_a_remote_scheduler(cluster, tmp_path):
     here = run_study(study, tmp_path / "here")
     assert (tmp_path / "cli" / "results.csv").read_text() == here.table.read_text()
     assert len(client.scheduler_info()["workers"]) == 2   # the CLI left the cluster running
+
+
+def test_run_that_kills_every_worker_is_a_failed_row(tmp_path):
+    path = tmp_path / "crash.toml"
+    path.write_text("""
+[study]
+name = "probe_crash"
+scenario = "wrench_static"
+runner = "cosim.sweep.probe:impedance_step"
+
+[parameters.crash]
+set = "probe.crash"
+values = [0, 0, 3, 0]
+
+[figures]
+peak_m = "peak_m"
+""")
+    study = load_study(path)
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
+            dask_client(n_workers=2) as client:
+        result = run_study(study, tmp_path / "out", client)
+    assert [r["run_id"] for r in result.records] == [0, 1, 2, 3]
+    crashed = result.records[2]
+    assert crashed["status"] == "failed" and crashed["crash"] == 3
+    assert "task lost" in crashed["error"] and "KilledWorker" in crashed["error"]
+    # a run that shared a dying worker may be lost with it: then it says so, and a rerun retries it
+    assert all(r["status"] == "ok" or "task lost" in r["error"] for r in result.records)

@@ -9,11 +9,13 @@ ignores the scenario and the swaps.
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any, Mapping
 
 DEFAULTS = {"probe.mass": 1.0, "probe.stiffness": 400.0, "probe.damping": 40.0,
-            "probe.delay_s": 0.0, "probe.step_s": 1e-4, "probe.steps": 20_000}
+            "probe.delay_s": 0.0, "probe.step_s": 1e-4, "probe.steps": 20_000,
+            "probe.crash": 0}
 DIVERGED_M = 1e6   # a displacement beyond this ends the simulation as unstable
 
 
@@ -27,7 +29,8 @@ def impedance_step(scenario: Path, sets: Mapping[str, str],
         Ignored.
     sets : mapping
         ``probe.<name>`` -> value as text, for any of :data:`DEFAULTS` (mass kg, stiffness N/m,
-        damping N s/m, delay_s s, step_s s, steps).
+        damping N s/m, delay_s s, step_s s, steps; crash: a nonzero exit status ends the
+        process at once, as a segfaulting FMU would end its worker).
     swaps : mapping
         Ignored.
 
@@ -49,6 +52,8 @@ def impedance_step(scenario: Path, sets: Mapping[str, str],
     if unknown:
         raise KeyError(f"not probe parameters: {unknown} (known: {sorted(DEFAULTS)})")
     values = {key: float(sets.get(key, default)) for key, default in DEFAULTS.items()}
+    if values["probe.crash"]:
+        os._exit(int(values["probe.crash"]))   # like a component that takes its process down
     mass_kg, stiffness_N_m = values["probe.mass"], values["probe.stiffness"]
     damping_Ns_m, step_s = values["probe.damping"], values["probe.step_s"]
     steps = int(values["probe.steps"])
