@@ -20,10 +20,15 @@ include $(sort $(wildcard controller/build.mk fmus/*/build.mk))
 
 setup: $(STAMP) $(BUILD_TARGETS)
 
+# The main job: the paper's case I (a sustained push on the platform: detect, comply, recover)
+# through the whole loop of three FMUs, plus the robot's picture and workspace check.
+MAIN_SCENARIO ?= comply_platform
+
 run: setup
-	$(RSS6) workspace --out $(OUT)/workspace
 	$(RSS6) draw --out $(OUT)/robot.png
-	@echo "main job done: plots and JSON in $(OUT)/"
+	$(RSS6) workspace --out $(OUT)/workspace
+	$(RSS6) run scenarios/$(MAIN_SCENARIO).toml --out $(OUT)/$(MAIN_SCENARIO)
+	@echo "main job done: plots in $(OUT)/$(MAIN_SCENARIO)/*.png, figures in $(OUT)/$(MAIN_SCENARIO)/summary.json"
 
 test: setup
 	$(PYTHON) -m pytest -q
