@@ -388,3 +388,80 @@ def linear_drive(voltage_V: np.ndarray, qdot_rad_s: np.ndarray, motor: MotorCons
     offset = offset - np.where(in_band, 0.0, motor.coulomb_friction_Nm * np.sign(qdot))
     damping = damping + np.where(in_band, motor.coulomb_friction_Nm / stiction_speed_rad_s, 0.0)
     return offset, damping
+
+
+class ServoBank:
+    """The servo update of :func:`pid_update`, :func:`joint_voltage` and :func:`linear_drive`
+    on lists of a few servos, with the constants looked up once.
+
+    Same arithmetic element by element (so the same values); for the plant's per-step servo
+    update, where six values make NumPy's per-call overhead the whole cost.
+
+    Parameters
+    ----------
+    motor : MotorConstants
+    servo : ServoConstants
+    stiction_speed_rad_s : float
+        Width of the linear zone of the regularised Coulomb friction.
+    """
+
+    def __init__(self, motor: MotorConstants, servo: ServoConstants,
+                 stiction_speed_rad_s: float) -> None:
+        self.direction = [float(d) for d in servo.direction]
+        self.period = servo.pid_period_s
+        self.gains = (servo.kp_pwm_per_tick, servo.ki_pwm_per_tick_s, servo.kd_pwm_s_per_tick)
+        self.pwm_full_scale = servo.pwm_full_scale
+        self.supply_voltage = motor.supply_voltage_V
+        self.back_emf = motor.back_emf_Vs_per_rad
+        self.resistance = motor.resistance_ohm
+        self.current_limit = motor.current_limit_A
+        self.stall_torque = motor.stall_torque_Nm
+        self.torque_per_voltage = motor.torque_per_voltage_Nm_per_V
+        self.emf_damping = motor.emf_damping_Nms
+        self.viscous = motor.viscous_friction_Nms
+        self.coulomb = motor.coulomb_friction_Nm
+        self.stiction_speed = float(stiction_speed_rad_s)
+
+    def pid(self, goal_ticks: list, present_ticks: list, integral_tick_s: list,
+            previous_error_ticks: list) -> tuple[list, list, list]:
+        """:func:`pid_update` on lists: (pwm, integral, error)."""
+        kp, ki, kd = self.gains
+        period, full = self.period, self.pwm_full_scale
+        pwm_out, integral_out, error_out = [], [], []
+        for goal, present, integral, previous in zip(goal_ticks, present_ticks, integral_tick_s,
+                                                     previous_error_ticks):
+            error = float(goal) - float(present)
+            integral_new = integral + error * period
+            raw = kp * error + ki * integral_new + kd * (error - previous) / period
+            if abs(raw) > full:
+                integral_new = integral
+            pwm_out.append(full if raw > full else -full if raw < -full else raw)
+            integral_out.append(integral_new)
+            error_out.append(error)
+        return pwm_out, integral_out, error_out
+
+    def voltage(self, pwm: list) -> list:
+        """:func:`joint_voltage` on a list."""
+        full, supply = self.pwm_full_scale, self.supply_voltage
+        return [direction * value / full * supply for direction, value in zip(self.direction, pwm)]
+
+    def linear_drive(self, voltage_V: list, qdot_rad_s: list) -> tuple[list, list]:
+        """:func:`linear_drive` on lists: (torque offset a, damping d), τ = a − d·ω."""
+        offsets, dampings = [], []
+        for voltage, qdot in zip(voltage_V, qdot_rad_s):
+            unclipped = (voltage - self.back_emf * qdot) / self.resistance
+            if abs(unclipped) >= self.current_limit:
+                offset = math.copysign(self.stall_torque, unclipped)
+                damping = 0.0 + self.viscous
+            else:
+                offset = self.torque_per_voltage * voltage
+                damping = self.emf_damping + self.viscous
+            if abs(qdot) < self.stiction_speed:
+                offset = offset - 0.0
+                damping = damping + self.coulomb / self.stiction_speed
+            else:
+                offset = offset - self.coulomb * math.copysign(1.0, qdot)
+                damping = damping + 0.0
+            offsets.append(offset)
+            dampings.append(damping)
+        return offsets, dampings

@@ -398,6 +398,7 @@ class Rss6PlantSim:
                                            "viscous_friction_Nms": 0.0})
         self.motor = motor
         self.servo = mx64.ServoConstants.from_robot(robot)
+        self._servo_bank = mx64.ServoBank(motor, self.servo, self.stiction_speed)
         self.core = ControllerCore(robot)
         self.inputs = {name: np.zeros(size, dtype=np.int64 if integer else float)
                        for name, (size, integer) in INPUTS.items()}
@@ -429,12 +430,12 @@ class Rss6PlantSim:
         self.time_s = float(start_time_s)
         self._substep_count = 0
         self._pid_count = 0
-        self._pid_integral = np.zeros(N_LEGS)
-        self._pid_error = np.zeros(N_LEGS)
-        self._pwm = np.zeros(N_LEGS)
+        self._pid_integral = [0.0] * N_LEGS
+        self._pid_error = [0.0] * N_LEGS
+        self._pwm = [0.0] * N_LEGS
         self._read_state()
         self.inputs["dxl_goal_position"][:] = mx64.position_register(self._crank_angle, self.servo)
-        self._pid_error[:] = self.inputs["dxl_goal_position"] - self._present_ticks
+        self._pid_error = (self.inputs["dxl_goal_position"] - self._present_ticks).astype(float).tolist()
         self._update_drives()
         self._external_loads()
         self._stale = set(_OUTPUT_GROUPS)
@@ -646,17 +647,15 @@ class Rss6PlantSim:
         while self._pid_count <= period_count + 1e-9:
             measured_ticks = self._present_ticks if self.encoder_quantisation \
                 else mx64.joint_to_ticks(self._crank_angle, self.servo)
-            self._pwm, self._pid_integral, self._pid_error = mx64.pid_update(
-                self.inputs["dxl_goal_position"], measured_ticks, self._pid_integral,
-                self._pid_error, self.servo)
+            self._pwm, self._pid_integral, self._pid_error = self._servo_bank.pid(
+                self.inputs["dxl_goal_position"].tolist(), measured_ticks.tolist(),
+                self._pid_integral, self._pid_error)
             self._pid_count += 1
-            self._voltage = mx64.joint_voltage(self._pwm, self.motor, self.servo)
-        offsets, damping = mx64.linear_drive(self._voltage, self._crank_rate, self.motor,
-                                             self.stiction_speed)
+            self._voltage = self._servo_bank.voltage(self._pwm)
+        offsets, damping = self._servo_bank.linear_drive(self._voltage, self._crank_rate.tolist())
         mbs, damping_set = self._mbs, self._damping_set
-        for leg, (drive, offset, coefficient) in enumerate(
-                zip(self._drives, (-offsets).tolist(), damping.tolist())):
-            mbs.SetObjectParameter(drive, "torque", offset)
+        for leg, (drive, offset, coefficient) in enumerate(zip(self._drives, offsets, damping)):
+            mbs.SetObjectParameter(drive, "torque", -offset)
             if coefficient != damping_set[leg]:   # changes only at saturation and stiction
                 mbs.SetObjectParameter(drive, "damping", coefficient)
                 damping_set[leg] = coefficient
@@ -848,7 +847,8 @@ class Rss6PlantSim:
         values["joint_angle"] = self._crank_angle.tolist()
         if self.drive == "servo":
             current = mx64.motor_current(self._voltage, self._crank_rate, self.motor)
-            connector_torque = self._drive_offset - self._drive_damping * self._crank_rate
+            connector_torque = (np.array(self._drive_offset)
+                                - np.array(self._drive_damping) * self._crank_rate)
         else:
             current = np.zeros(N_LEGS)
             connector_torque = (self.spring_stiffness * (self._crank_home - self._crank_angle)

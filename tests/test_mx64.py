@@ -116,3 +116,32 @@ def test_status_registers_equal_the_array_conversions(constants):
     saturated = mx64.status_registers(np.full(6, 50.0), np.full(6, -1e3), motor, servo)
     assert {v & mx64.MAGNITUDE_MAX for v in saturated[0]} == {mx64.MAGNITUDE_MAX}
     assert set(saturated[2]) <= {0, mx64.REGISTER_MAX}
+
+
+def test_servo_bank_equals_the_array_servo_update(constants):
+    _, motor, servo = constants
+    bank = mx64.ServoBank(motor, servo, 0.02)
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        goal = rng.integers(1500, 2600, 6)
+        present = rng.integers(1500, 2600, 6)          # errors up to ±1100 ticks saturate
+        integral = rng.uniform(-5.0, 5.0, 6)
+        previous = rng.uniform(-50.0, 50.0, 6)
+        expected = mx64.pid_update(goal, present, integral, previous, servo)
+        got = bank.pid(goal.tolist(), present.tolist(), integral.tolist(), previous.tolist())
+        for value, reference in zip(got, expected):
+            assert value == reference.tolist()
+        voltage = bank.voltage(got[0])
+        assert voltage == mx64.joint_voltage(expected[0], motor, servo).tolist()
+        # speeds inside and outside the stiction band, up to the no-load speed; zero
+        qdot = rng.choice([0.0, 0.01, -0.015, 0.3, -2.0, 6.6], 6) * rng.uniform(0.5, 1.0, 6)
+        qdot[rng.integers(0, 6)] = 0.0
+        offsets, damping = mx64.linear_drive(np.array(voltage), qdot, motor, 0.02)
+        assert bank.linear_drive(voltage, qdot.tolist()) == (offsets.tolist(), damping.tolist())
+    # the current-limited branch: full voltage against the motion gives the stall torque
+    offsets, damping = bank.linear_drive([12.0, -12.0], [-1.0, 1.0])
+    stall, coulomb = motor.stall_torque_Nm, motor.coulomb_friction_Nm
+    assert offsets == [stall + coulomb, -stall - coulomb]
+    assert damping == [motor.viscous_friction_Nms] * 2
+    reference = mx64.linear_drive(np.array([12.0, -12.0]), np.array([-1.0, 1.0]), motor, 0.02)
+    assert (offsets, damping) == (reference[0].tolist(), reference[1].tolist())
