@@ -280,7 +280,8 @@ def status_registers(qdot_rad_s: np.ndarray, current_A: np.ndarray, motor: Motor
     -------
     speed, load, current : list of int, length n
     """
-    speeds, currents = np.asarray(qdot_rad_s, float).tolist(), np.asarray(current_A, float).tolist()
+    speeds, currents = (values.tolist() if isinstance(values, np.ndarray) else list(values)
+                        for values in (qdot_rad_s, current_A))
     if not all(map(math.isfinite, speeds + currents)):
         return (speed_register(qdot_rad_s, servo).tolist(),
                 load_register(current_A, motor, servo).tolist(),
@@ -444,6 +445,15 @@ class ServoBank:
         """:func:`joint_voltage` on a list."""
         full, supply = self.pwm_full_scale, self.supply_voltage
         return [direction * value / full * supply for direction, value in zip(self.direction, pwm)]
+
+    def current(self, voltage_V: list, qdot_rad_s: list) -> list:
+        """:func:`motor_current` on lists."""
+        limit = self.current_limit
+        currents = []
+        for voltage, qdot in zip(voltage_V, qdot_rad_s):
+            current = (voltage - self.back_emf * qdot) / self.resistance
+            currents.append(limit if current > limit else -limit if current < -limit else current)
+        return currents
 
     def linear_drive(self, voltage_V: list, qdot_rad_s: list) -> tuple[list, list]:
         """:func:`linear_drive` on lists: (torque offset a, damping d), τ = a − d·ω."""

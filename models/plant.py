@@ -845,22 +845,24 @@ class Rss6PlantSim:
         values = self._values
         values["pose"], values["twist"] = self._platform_state()
         values["joint_angle"] = self._crank_angle.tolist()
-        if self.drive == "servo":
-            current = mx64.motor_current(self._voltage, self._crank_rate, self.motor)
-            connector_torque = (np.array(self._drive_offset)
-                                - np.array(self._drive_damping) * self._crank_rate)
-        else:
-            current = np.zeros(N_LEGS)
-            connector_torque = (self.spring_stiffness * (self._crank_home - self._crank_angle)
-                                - self.spring_damping * self._crank_rate)
+        rate = self._crank_rate.tolist()
         reflected = self.motor.reflected_inertia_kgm2 if self.rotor_inertia else 0.0
-        values["joint_torque"] = (connector_torque
-                                  - reflected * self._crank_acceleration()).tolist()
-        values["motor_torque"] = (self.motor.torque_per_current_Nm_per_A * current).tolist()
+        acceleration = self._crank_acceleration().tolist()
+        if self.drive == "servo":
+            current = self._servo_bank.current(self._voltage, rate)
+            connector_torque = [offset - damping * w for offset, damping, w in zip(
+                self._drive_offset, self._drive_damping, rate)]
+        else:
+            current = [0.0] * N_LEGS
+            connector_torque = (self.spring_stiffness * (self._crank_home - self._crank_angle)
+                                - self.spring_damping * self._crank_rate).tolist()
+        values["joint_torque"] = [torque - reflected * a
+                                  for torque, a in zip(connector_torque, acceleration)]
+        torque_per_current = self.motor.torque_per_current_Nm_per_A
+        values["motor_torque"] = [torque_per_current * i for i in current]
         values["dxl_present_position"] = self._present_ticks.tolist()
         (values["dxl_present_speed"], values["dxl_present_load"],
-         values["dxl_current"]) = mx64.status_registers(self._crank_rate, current, self.motor,
-                                                        self.servo)
+         values["dxl_current"]) = mx64.status_registers(rate, current, self.motor, self.servo)
         if self._contacts:
             values["contact_force"] = sum((f for _, _, f in self._contacts), np.zeros(3)).tolist()
             values["contact_point"] = np.average(

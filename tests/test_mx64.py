@@ -137,11 +137,14 @@ def test_servo_bank_equals_the_array_servo_update(constants):
         qdot = rng.choice([0.0, 0.01, -0.015, 0.3, -2.0, 6.6], 6) * rng.uniform(0.5, 1.0, 6)
         qdot[rng.integers(0, 6)] = 0.0
         offsets, damping = mx64.linear_drive(np.array(voltage), qdot, motor, 0.02)
+        assert bank.current(voltage, qdot.tolist()) == mx64.motor_current(
+            np.array(voltage), qdot, motor).tolist()
         assert bank.linear_drive(voltage, qdot.tolist()) == (offsets.tolist(), damping.tolist())
     # the current-limited branch: full voltage against the motion gives the stall torque
     offsets, damping = bank.linear_drive([12.0, -12.0], [-1.0, 1.0])
     stall, coulomb = motor.stall_torque_Nm, motor.coulomb_friction_Nm
     assert offsets == [stall + coulomb, -stall - coulomb]
     assert damping == [motor.viscous_friction_Nms] * 2
+    assert bank.current([12.0, -12.0], [-1.0, 1.0]) == [motor.current_limit_A, -motor.current_limit_A]
     reference = mx64.linear_drive(np.array([12.0, -12.0]), np.array([-1.0, 1.0]), motor, 0.02)
     assert (offsets, damping) == (reference[0].tolist(), reference[1].tolist())
