@@ -435,7 +435,8 @@ class Rss6PlantSim:
         self._pwm = [0.0] * N_LEGS
         self._read_state()
         self.inputs["dxl_goal_position"][:] = mx64.position_register(self._crank_angle, self.servo)
-        self._pid_error = (self.inputs["dxl_goal_position"] - self._present_ticks).astype(float).tolist()
+        self._pid_error = (self.inputs["dxl_goal_position"]
+                           - self._present_ticks).astype(float).tolist()
         self._update_drives()
         self._external_loads()
         self._stale = set(_OUTPUT_GROUPS)
@@ -558,8 +559,8 @@ class Rss6PlantSim:
         self._bodies = None
         ep = coords[1:1 + N_LEGS, 3:]
         angle_map, rate_map = self._crank_maps
-        sine_cosine = np.einsum("ni,nik->nk", (ep[:, :, None] * ep[:, None, :]).reshape(N_LEGS, 16),
-                                angle_map)
+        squares = (ep[:, :, None] * ep[:, None, :]).reshape(N_LEGS, 16)
+        sine_cosine = np.einsum("ni,nik->nk", squares, angle_map)
         self._crank_angle = np.arctan2(sine_cosine[:, 0], sine_cosine[:, 1])
         self._crank_rate = np.einsum("ni,nij,nj->n", ep, rate_map, rates[1:1 + N_LEGS, 3:])
         self._present_ticks = mx64.position_register(self._crank_angle, self.servo)

@@ -145,6 +145,7 @@ def test_servo_bank_equals_the_array_servo_update(constants):
     stall, coulomb = motor.stall_torque_Nm, motor.coulomb_friction_Nm
     assert offsets == [stall + coulomb, -stall - coulomb]
     assert damping == [motor.viscous_friction_Nms] * 2
-    assert bank.current([12.0, -12.0], [-1.0, 1.0]) == [motor.current_limit_A, -motor.current_limit_A]
+    limit = motor.current_limit_A
+    assert bank.current([12.0, -12.0], [-1.0, 1.0]) == [limit, -limit]
     reference = mx64.linear_drive(np.array([12.0, -12.0]), np.array([-1.0, 1.0]), motor, 0.02)
     assert (offsets, damping) == (reference[0].tolist(), reference[1].tolist())
