@@ -100,6 +100,8 @@ class _Config(ctypes.Structure):
                 ("filter_time_constant_s", ctypes.c_double),
                 ("filter_alpha", ctypes.c_double), ("lead_s", ctypes.c_double),
                 ("deflection_rad_per_Nm", ctypes.c_double),
+                ("servo_integral_rate_per_s", ctypes.c_double),
+                ("drive_damping_Nms", ctypes.c_double),
                 ("recovery_tolerance_m", ctypes.c_double),
                 ("recovery_tolerance_rad", ctypes.c_double),
                 ("trajectory", _Trajectory), ("impedance", _Impedance),

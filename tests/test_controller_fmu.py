@@ -74,24 +74,64 @@ def test_nominal_model_built_in_c_equals_the_core_binding():
                             atol=1e-15, err_msg=field)
 
 
-def test_goal_adds_the_servo_deflection_under_the_expected_torque():
+def _p_loop_stiffness_Nm_per_rad():
     # Static P-loop stiffness from the MX-64 model (models/mx64.py): PWM = Kp e,
     # V = PWM / pwm_full_scale * supply, tau = efficiency N k_t V / R.
     kp, _, _ = mx64.pid_gains(ROBOT["servo.p_gain_register"], 0, 0)
     motor = mx64.MotorConstants.from_robot(ROBOT)
     servo = mx64.ServoConstants.from_robot(ROBOT)
-    stiffness_Nm_per_rad = (kp / servo.pwm_full_scale * motor.supply_voltage_V
-                            / motor.resistance_ohm * ROBOT["motor.gear_efficiency"]
-                            * ROBOT["motor.gear_ratio"] * ROBOT["motor.torque_constant"]
-                            * servo.ticks_per_rad)
+    return (kp / servo.pwm_full_scale * motor.supply_voltage_V
+            / motor.resistance_ohm * ROBOT["motor.gear_efficiency"]
+            * ROBOT["motor.gear_ratio"] * ROBOT["motor.torque_constant"]
+            * servo.ticks_per_rad)
+
+
+def test_goal_adds_the_servo_deflection_under_the_expected_torque():
+    # A P-only servo (I register 0): the goal is IK plus the deflection u / K_P.
+    stiffness_Nm_per_rad = _p_loop_stiffness_Nm_per_rad()
     core = ControllerCore(ROBOT)
     u, _ = core.expected_torques(ROBOT.home_pose, np.zeros(6), np.zeros(6))
     crank_angles = core.ik(ROBOT.home_pose)[6::3]
     for fraction in (0.0, 1.0):
         controller = CascadeController(
-            ROBOT, overrides={"controller.deflection_compensation": fraction})
+            ROBOT, overrides={"controller.deflection_compensation": fraction,
+                              "servo.i_gain_register": 0})
         assert_allclose(controller.reset(), crank_angles + fraction * u / stiffness_Nm_per_rad,
                         rtol=0, atol=1e-12)
+
+
+def test_goal_offset_through_the_servo_pi_delivers_the_expected_torque_and_hands_it_to_the_integral():
+    # With the servo's I gain, the PI output K_P e + K_I (integral of e) on the goal offsets
+    # e = goal - IK must equal u in every period (the servo at the IK angles, at rest), and
+    # the offset decays as the servo's integral takes the load (no over-correction at rest).
+    stiffness_Nm_per_rad = _p_loop_stiffness_Nm_per_rad()
+    kp, ki, _ = mx64.pid_gains(ROBOT["servo.p_gain_register"], ROBOT["servo.i_gain_register"],
+                               0)
+    assert ki > 0
+    ki_Nm_per_rad_s = stiffness_Nm_per_rad * ki / kp
+    core = ControllerCore(ROBOT)
+    u, _ = core.expected_torques(ROBOT.home_pose, np.zeros(6), np.zeros(6))
+    crank_angles = core.ik(ROBOT.home_pose)[6::3]
+    controller = CascadeController(ROBOT, kind="hold",
+                                   overrides={"controller.deflection_compensation": 1.0})
+    assert controller._config.servo_integral_rate_per_s == pytest.approx(ki / kp, rel=1e-15)
+    motor = mx64.MotorConstants.from_robot(ROBOT)
+    assert controller._config.drive_damping_Nms == pytest.approx(
+        motor.emf_damping_Nms + ROBOT["motor.viscous_friction"], rel=1e-12)
+    goal = controller.reset()
+    integral = np.zeros(6)
+    offsets = []
+    for _ in range(int(round(10.0 / PERIOD_S))):
+        offset = goal - crank_angles
+        integral += offset * PERIOD_S
+        assert_allclose(stiffness_Nm_per_rad * offset + ki_Nm_per_rad_s * integral, u,
+                        rtol=0, atol=1e-10)
+        offsets.append(offset[0])
+        goal = controller.step(crank_angles, np.zeros(6), u / ROBOT["controller.torque_per_current"][0])[
+            "goal_position_rad"]
+    assert offsets[0] > 0.99 * u[0] / stiffness_Nm_per_rad
+    # Geometric decay with the PI's zero K_I / K_P: after 10 s, exp(-10 Ki/Kp) of the start.
+    assert offsets[-1] == pytest.approx(offsets[0] * math.exp(-10.0 * ki / kp), rel=0.01)
 
 
 def record_python_run(seconds):

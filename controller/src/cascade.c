@@ -8,6 +8,7 @@
 #include "rss6/dynamics.h"
 #include "rss6/estimation.h"
 #include "rss6/kinematics.h"
+#include "internal.h"
 
 #define POSE_UNITS "m,m,m,rad,rad,rad"
 
@@ -49,6 +50,8 @@
     X(P_GAIN, "servo.p_gain_register", 1, 1, "1", "Servo P gain register, Kp = P/8 PWM units per tick (servo stiffness)") \
     X(PWM_FULL, "servo.pwm_full_scale", 1, 0, "1", "PID output meaning full supply voltage (servo stiffness)") \
     X(TICKS, "servo.ticks_per_rev", 1, 1, "1", "Encoder ticks per revolution (servo stiffness)") \
+    X(I_GAIN, "servo.i_gain_register", 1, 1, "1", "Servo I gain register, Ki = I*1000/2048 PWM units per tick second (servo feedforward)") \
+    X(VISCOUS, "motor.viscous_friction", 1, 0, "N.m.s/rad", "Output-side viscous friction (servo feedforward)") \
     X(DEFLECTION, "controller.deflection_compensation", 1, 0, "1", "Fraction of the servo's static deflection under the expected torque added to each goal") \
     X(PERIOD, "bus.control_period_s", 1, 0, "s", "Control period: the controller steps once per period") \
     X(TORQUE_GAIN, "controller.torque_per_current", 6, 0, "N.m/A", "Current-to-torque calibration gain per servo") \
@@ -215,6 +218,8 @@ static int check_settings(const double *s, char *message, size_t size)
         {S_TOL_ANGLE, "controller.monitor.recovery_tolerance_angle"},
         {S_ROTOR_INERTIA, "motor.rotor_inertia"},
         {S_DEFLECTION, "controller.deflection_compensation"},
+        {S_I_GAIN, "servo.i_gain_register"},
+        {S_VISCOUS, "motor.viscous_friction"},
     };
     for (size_t i = 0; i < sizeof non_negative / sizeof non_negative[0]; ++i) {
         if (s[non_negative[i].index] < 0.0) {
@@ -268,6 +273,13 @@ int rss6_cascade_configure(rss6_cascade_config *config, const double *s,
                                   / s[S_RESISTANCE] * s[S_TICKS] / (2.0 * 3.14159265358979323846);
     config->deflection_rad_per_Nm =
         stiffness_Nm_per_rad > 0.0 ? s[S_DEFLECTION] / stiffness_Nm_per_rad : 0.0;
+    /* Integral to proportional gain of the servo's PI (Ki / Kp, 1/s) and the drive's velocity
+     * damping: back-EMF (eta N^2 k_t k_e / R, k_e = k_t in SI) plus viscous friction. */
+    config->servo_integral_rate_per_s =
+        s[S_P_GAIN] > 0.0 ? (s[S_I_GAIN] * 1000.0 / 2048.0) / (s[S_P_GAIN] / 8.0) : 0.0;
+    config->drive_damping_Nms = s[S_EFFICIENCY] * s[S_GEAR_RATIO] * s[S_GEAR_RATIO]
+                                * s[S_TORQUE_CONSTANT] * s[S_TORQUE_CONSTANT] / s[S_RESISTANCE]
+                                + s[S_VISCOUS];
     config->recovery_tolerance_m = s[S_TOL_POSITION];
     config->recovery_tolerance_rad = s[S_TOL_ANGLE];
     const rss6_monitor_config monitor = {
@@ -285,20 +297,42 @@ int rss6_cascade_configure(rss6_cascade_config *config, const double *s,
                            size);
 }
 
-/* Goal crank angles of a pose: IK plus the servo's static deflection under the expected
- * torque u (the P loop needs that position error to deliver u). */
+/* Goal crank angles of a commanded motion (pose, rate, acceleration): IK plus the position
+ * error the servo's PI loop needs to deliver the drive torque of that motion (docs/controller.md,
+ * step 7). The drive torque is the expected torque u at the command plus the drive's velocity
+ * damping; the error is that torque through the inverse of the servo's PI,
+ * e = (tau / K_P - r I) / (1 + r h), I <- I + e h with r = K_I / K_P, so that the servo's own
+ * integral carries the static load once it has built up (as it does on the real servo).
+ * `checked`: data already holds the pose's IK, G and G_u factors from a successful
+ * rss6_check_pose of this pose (the usual case: no second IK, Jacobian or SVD); otherwise the
+ * pose is checked here. */
 static rss6_status crank_goal(const rss6_cascade_config *config, rss6_cascade *cascade,
-                              const double pose[6], double goal_rad[6])
+                              const double pose[6], const double rate[6], const double acc[6],
+                              int checked, double goal_rad[6])
 {
-    double q[RSS6_N_Q];
-    rss6_status status = rss6_ik(&config->model, &cascade->data, pose, q);
-    if (status == RSS6_OK) {
-        for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-            goal_rad[leg] = q[RSS6_Q_LEG(leg, RSS6_JOINT_CRANK)]
-                            + config->deflection_rad_per_Nm * cascade->u_Nm[leg];
+    rss6_data *data = &cascade->data;
+    if (!checked) {
+        rss6_status status = rss6_check_pose(&config->model, data, pose, NULL);
+        if (status != RSS6_OK) {
+            return status;
         }
     }
-    return status;
+    if (!rss6i_all_finite(rate, 6) || !rss6i_all_finite(acc, 6)) {
+        return RSS6_ERR_NONFINITE_INPUT;
+    }
+    double u[6];
+    rss6i_rates(&config->model, data, rate);
+    rss6i_torques_from_jacobian(&config->model, data, acc, u);
+    double r = config->servo_integral_rate_per_s, h = config->period_s;
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        int crank = RSS6_Q_LEG(leg, RSS6_JOINT_CRANK);
+        double tau = u[leg] + config->drive_damping_Nms * data->qd[crank];
+        double e = (config->deflection_rad_per_Nm * tau - r * cascade->servo_integral_rad_s[leg])
+                   / (1.0 + r * h);
+        cascade->servo_integral_rad_s[leg] += e * h;
+        goal_rad[leg] = data->q[crank] + e;
+    }
+    return RSS6_OK;
 }
 
 rss6_status rss6_cascade_reset(const rss6_cascade_config *config, rss6_cascade *cascade,
@@ -319,7 +353,7 @@ rss6_status rss6_cascade_reset(const rss6_cascade_config *config, rss6_cascade *
                                        cascade->u_Nm, NULL);
     }
     if (status == RSS6_OK) {
-        status = crank_goal(config, cascade, start, cascade->goal_rad);
+        status = crank_goal(config, cascade, start, AT_REST, AT_REST, 0, cascade->goal_rad);
     }
     if (status == RSS6_OK && goal_rad_out != NULL) {
         memcpy(goal_rad_out, cascade->goal_rad, sizeof cascade->goal_rad);
@@ -391,8 +425,10 @@ static rss6_status monitor_period(const rss6_cascade_config *config, rss6_cascad
 
 /* The pose this period's mode wants, and the pose acceleration u assumes next period. */
 static void wanted_pose(const rss6_cascade_config *config, rss6_cascade *cascade,
-                        rss6_mode before, double pose[6])
+                        rss6_mode before, double pose[6], double rate[6], double acc[6])
 {
+    memset(rate, 0, 6 * sizeof *rate);
+    memset(acc, 0, 6 * sizeof *acc);
     rss6_mode mode = cascade->monitor.mode;
     static const double NO_WRENCH[6] = {0};
     if (before == RSS6_MODE_TRACKING && mode != RSS6_MODE_TRACKING) {
@@ -403,10 +439,10 @@ static void wanted_pose(const rss6_cascade_config *config, rss6_cascade *cascade
         rss6_impedance_reset(&cascade->impedance);
     }
     if (mode == RSS6_MODE_TRACKING) {
-        double rate[6], t = (double)cascade->trajectory_ticks * config->period_s;
-        double unused_pose[6], unused_acc[6];
-        rss6_trajectory_eval(&config->trajectory, t + config->lead_s, pose, rate, unused_acc);
-        rss6_trajectory_eval(&config->trajectory, t, unused_pose, rate, cascade->model_acc);
+        double t = (double)cascade->trajectory_ticks * config->period_s;
+        double unused_pose[6], unused_rate[6];
+        rss6_trajectory_eval(&config->trajectory, t + config->lead_s, pose, rate, acc);
+        rss6_trajectory_eval(&config->trajectory, t, unused_pose, unused_rate, cascade->model_acc);
         ++cascade->trajectory_ticks;
     } else if (mode == RSS6_MODE_COMPLIANT || mode == RSS6_MODE_RECOVERING) {
         rss6_impedance_step(&config->impedance, &cascade->impedance,
@@ -464,15 +500,18 @@ rss6_status rss6_cascade_step(const rss6_cascade_config *config, rss6_cascade *c
             return fault(cascade, status, output);
         }
     }
-    double pose[6];
-    wanted_pose(config, cascade, before, pose);
+    double pose[6], rate[6], acc[6];
+    wanted_pose(config, cascade, before, pose, rate, acc);
     int clamped = rss6_check_pose(&config->model, &cascade->data, pose, NULL) != RSS6_OK;
     if (clamped) {
         memset(cascade->model_acc, 0, sizeof cascade->model_acc); /* the command stops */
+        memset(rate, 0, sizeof rate);
+        memset(acc, 0, sizeof acc);
     } else {
         memcpy(cascade->feasible_pose, pose, sizeof cascade->feasible_pose);
     }
-    rss6_status status = crank_goal(config, cascade, cascade->feasible_pose, cascade->goal_rad);
+    rss6_status status = crank_goal(config, cascade, cascade->feasible_pose, rate, acc,
+                                    !clamped, cascade->goal_rad);
     if (status != RSS6_OK) {
         return fault(cascade, status, output);
     }

@@ -34,7 +34,7 @@ typedef struct rss6_setting_spec {
 } rss6_setting_spec;
 
 /* Length of the settings array (checked against the table at compile time). */
-#define RSS6_CASCADE_N_SETTINGS 113
+#define RSS6_CASCADE_N_SETTINGS 115
 
 /* The table, terminated by an entry with key NULL, and the array length. */
 const rss6_setting_spec *rss6_cascade_settings_table(void);
@@ -49,7 +49,9 @@ typedef struct rss6_cascade_config {
     double filter_time_constant_s;     /* first-order low-pass on tau_actual and u; 0: off */
     double filter_alpha;               /* 1 - exp(-h / T), 1 when off */
     double lead_s;                     /* trajectory lead */
-    double deflection_rad_per_Nm;      /* goal offset per N m of expected torque (0: off) */
+    double deflection_rad_per_Nm;      /* goal offset per N m of drive torque (0: off) */
+    double servo_integral_rate_per_s;  /* K_I / K_P of the servo's PI (0: P only) */
+    double drive_damping_Nms;          /* back-EMF plus viscous damping of the drive */
     double recovery_tolerance_m;
     double recovery_tolerance_rad;
     rss6_trajectory trajectory;
@@ -72,6 +74,7 @@ typedef struct rss6_cascade {
     double u_Nm[6];                 /* filtered */
     double wrench[6];
     double cond;                    /* scaled G_u condition at the measured pose */
+    double servo_integral_rad_s[6]; /* model of the servo's PI integral (feedforward part) */
     int filter_started;
 } rss6_cascade;
 
