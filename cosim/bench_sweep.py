@@ -12,7 +12,10 @@ Figures: ``speedup_2_workers`` = wall time with one worker / wall time with two;
 between the end of one run and the start of its next (result transfer, journal, scheduling),
 over the summed run time; ``idle_fraction_*`` = (workers x wall time - summed run time) /
 summed run time, all worker time outside runs (also the first dispatch and the idle tail
-while the last run finishes); each also for one worker. The machine's
+while the last run finishes); each also for one worker. ``plain_processes_speedup`` is the
+control: two plain Python processes running the same probe work side by side against one
+(no Dask; imports done, both released at one instant), i.e. what the machine's two cores give
+to any pool. The machine's
 1-minute load average before and after is reported too: other processes on the cores take
 their share from the workers, and the speed-up with them.
 """
@@ -20,7 +23,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import subprocess
+import sys
 import tempfile
+import time
 from pathlib import Path
 
 from cosim.sweep import parse_study, run_study
@@ -29,6 +35,7 @@ from cosim.sweep.probe import impedance_step
 
 RUNS = 16
 STEPS_PER_RUN = {"full": 600_000, "quick": 150_000}
+PLAIN_START_DELAY_S = 5.0   # plain processes import within this, then start together
 REPEATS = {"full": 3, "quick": 1}        # per worker count; the fastest counts (least disturbed)
 STUDY = {
     "study": {"name": "bench_sweep", "scenario": "wrench_static",
@@ -61,6 +68,23 @@ def timed_study(client, study, out_dir: Path) -> tuple[float, float, float]:
             scheduling_gaps_s(result.records))
 
 
+def plain_process_wall_s(n_processes: int, steps: int, runs_each: int) -> float:
+    """Wall time of ``n_processes`` plain Python processes (no Dask) each running the probe
+    ``runs_each`` times, all starting at one instant after their imports: what the machine's
+    cores give to parallel work."""
+    start_unix_s = time.time() + PLAIN_START_DELAY_S
+    code = ("import time\nfrom cosim.sweep.probe import impedance_step\n"
+            f"time.sleep(max(0.0, {start_unix_s!r} - time.time()))\n"
+            f"for _ in range({runs_each}): impedance_step(None, {{'probe.steps': '{steps}'}}, {{}})\n"
+            "print(time.time())")
+    processes = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                                  text=True) for _ in range(n_processes)]
+    outputs = [process.communicate()[0] for process in processes]
+    if any(process.returncode for process in processes):
+        raise RuntimeError("a plain probe process failed")
+    return max(float(output) for output in outputs) - start_unix_s
+
+
 def measure(args: argparse.Namespace) -> dict:
     steps = STEPS_PER_RUN["quick" if args.quick else "full"]
     repeats = REPEATS["quick" if args.quick else "full"]
@@ -84,6 +108,12 @@ def measure(args: argparse.Namespace) -> dict:
         figures[f"run_s_mean_{label}"] = task_s / RUNS
         figures[f"overhead_fraction_{label}"] = gaps_s / task_s
         figures[f"idle_fraction_{label}"] = (n_workers * wall_s - task_s) / task_s
+    runs_each = RUNS // 2
+    plain_s = {1: [], 2: []}
+    for _ in range(repeats):   # alternate, the fastest of each counts, as above
+        for n_processes in (1, 2):
+            plain_s[n_processes].append(plain_process_wall_s(n_processes, steps, runs_each))
+    figures["plain_processes_speedup"] = 2 * min(plain_s[1]) / min(plain_s[2])
     figures["load_average_after"] = os.getloadavg()[0]
     figures["speedup_2_workers"] = figures["wall_s_1_worker"] / figures["wall_s_2_workers"]
     figures["overhead_fraction"] = figures["overhead_fraction_2_workers"]
