@@ -116,6 +116,53 @@ def test_collision_resumes_tracking_where_it_stopped():
     assert step_m < 2 * 0.025 * 2.0 * PERIOD_S
 
 
+class SpringServoPlant(IdealServoPlant):
+    """The ideal plant with compliant, damped servos: each period the platform moves a
+    fraction `lag` of the way to the goal's pose plus compliance * F."""
+
+    compliance_m_per_N = 1e-4
+    lag = 0.3
+
+    def __init__(self):
+        super().__init__()
+        self.pose = HOME.copy()
+
+    def measure(self, goal, force_B, point_P=np.zeros(3)):
+        target = CORE.forward_kinematics(goal, self.pose)
+        target[:3] += self.compliance_m_per_N * force_B
+        self.pose = self.pose + self.lag * (target - self.pose)
+        return super().measure(CORE.ik(self.pose)[6::3], force_B, point_P)
+
+
+def test_collision_stop_yields_while_the_force_lasts_then_holds_and_recovers_smoothly():
+    # A 10 N push along x for 30 ms (shorter than the collision window) while tracking: the
+    # stop follows the measured pose while the force is present (it gives way instead of
+    # pulling back against it), holds where the force left the platform, and after
+    # resume_time recovers to the pose held before the stop without a jump, then tracks.
+    onset, width, force = 1.2, 0.03, np.array([10.0, 0.0, 0.0])
+    pulse = lambda t: force if onset <= t < onset + width else NO_FORCE
+    outputs = run(CascadeController(ROBOT, kind="circle"), pulse, 2.4, plant=SpringServoPlant())
+    mode = modes(outputs)
+    k_stop = first(outputs, Mode.COLLISION_STOP)
+    k_recover = k_stop + first(outputs[k_stop:], Mode.RECOVERING)
+    k_resume = k_recover + first(outputs[k_recover:], Mode.TRACKING)
+    assert k_stop < k_recover < k_resume
+    assert np.all(mode[k_stop:k_recover] == Mode.COLLISION_STOP)
+    hold = outputs[k_stop - 1]["pose_cmd"]
+    k_gone = int(round((onset + width) / PERIOD_S)) + 2   # force off, measured one period late
+    held = [o["pose_cmd"] for o in outputs[k_gone + 10:k_recover]]
+    for pose in held:   # held still once the force is gone
+        assert_allclose(pose, held[0], atol=0)
+    displacement = held[0][:3] - hold[:3]
+    spring = SpringServoPlant.compliance_m_per_N * force[0]
+    assert displacement[0] > spring   # gave way beyond a stiff hold's deflection
+    assert np.linalg.norm(displacement[1:]) < 0.3 * displacement[0]
+    steps = [np.linalg.norm(outputs[k]["pose_cmd"][:3] - outputs[k - 1]["pose_cmd"][:3])
+             for k in range(k_gone + 10, len(outputs))]
+    assert max(steps) < 2 * 0.025 * 2.0 * PERIOD_S   # recovery and resume: no jump
+    assert_allclose(outputs[k_resume - 1]["pose_cmd"][:3], hold[:3], atol=1e-4)
+
+
 def test_persistent_force_complies_then_recovers_to_the_pose_held_before():
     force = np.array([5.0, 0.0, 0.0])
     push = lambda t: force if 0.2 <= t < 1.7 else NO_FORCE

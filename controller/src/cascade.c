@@ -344,6 +344,7 @@ rss6_status rss6_cascade_reset(const rss6_cascade_config *config, rss6_cascade *
     rss6_impedance_reset(&cascade->impedance);
     const double *start = config->trajectory.start_pose;
     memcpy(cascade->hold_pose, start, sizeof cascade->hold_pose);
+    memcpy(cascade->stop_pose, start, sizeof cascade->stop_pose);
     memcpy(cascade->feasible_pose, start, sizeof cascade->feasible_pose);
     memcpy(cascade->measured_pose, start, sizeof cascade->measured_pose);
     static const double AT_REST[6] = {0};
@@ -433,10 +434,18 @@ static void wanted_pose(const rss6_cascade_config *config, rss6_cascade *cascade
     static const double NO_WRENCH[6] = {0};
     if (before == RSS6_MODE_TRACKING && mode != RSS6_MODE_TRACKING) {
         memcpy(cascade->hold_pose, cascade->feasible_pose, sizeof cascade->hold_pose);
+        memcpy(cascade->stop_pose, cascade->measured_pose, sizeof cascade->stop_pose);
     }
-    if ((mode == RSS6_MODE_COMPLIANT && before == RSS6_MODE_COLLISION_STOP)
-        || (mode == RSS6_MODE_TRACKING && before != RSS6_MODE_TRACKING)) {
+    if (mode == RSS6_MODE_TRACKING && before != RSS6_MODE_TRACKING) {
         rss6_impedance_reset(&cascade->impedance);
+    }
+    if (before == RSS6_MODE_COLLISION_STOP
+        && (mode == RSS6_MODE_COMPLIANT || mode == RSS6_MODE_RECOVERING)) {
+        /* compliance, or the recovery after a collision, starts at rest where the stop held */
+        rss6_impedance_reset(&cascade->impedance);
+        for (int j = 0; j < 6; ++j) {
+            cascade->impedance.deviation[j] = cascade->stop_pose[j] - cascade->hold_pose[j];
+        }
     }
     if (mode == RSS6_MODE_TRACKING) {
         double t = (double)cascade->trajectory_ticks * config->period_s;
@@ -455,7 +464,11 @@ static void wanted_pose(const rss6_cascade_config *config, rss6_cascade *cascade
          * own inertia adds to M (docs/controller.md). */
         memset(cascade->model_acc, 0, sizeof cascade->model_acc);
     } else {
-        memcpy(pose, cascade->hold_pose, sizeof cascade->hold_pose);
+        if (mode == RSS6_MODE_COLLISION_STOP && cascade->monitor.force_present) {
+            /* yield while the force lasts, hold where it leaves the platform */
+            memcpy(cascade->stop_pose, cascade->measured_pose, sizeof cascade->stop_pose);
+        }
+        memcpy(pose, cascade->stop_pose, sizeof cascade->stop_pose);
         memset(cascade->model_acc, 0, sizeof cascade->model_acc);
     }
 }

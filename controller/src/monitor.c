@@ -110,7 +110,8 @@ rss6_mode rss6_monitor_update(const rss6_monitor *monitor, rss6_monitor_state *s
         if (state->force_present && state->present_ticks >= monitor->window_ticks) {
             enter(state, RSS6_MODE_COMPLIANT);
         } else if (state->absent_ticks >= monitor->resume_ticks) {
-            enter(state, RSS6_MODE_TRACKING);
+            /* back to the pose held before the stop first (at once if it is there) */
+            enter(state, RSS6_MODE_RECOVERING);
         }
         break;
     case RSS6_MODE_COMPLIANT:

@@ -66,6 +66,7 @@ typedef struct rss6_cascade {
     rss6_impedance_state impedance;
     long trajectory_ticks;          /* periods spent in TRACKING: trajectory time / period */
     double hold_pose[6];            /* y_hold: the pose commanded before leaving TRACKING */
+    double stop_pose[6];            /* held in COLLISION_STOP: the measured pose at the stop */
     double feasible_pose[6];        /* last pose that passed rss6_check_pose */
     double goal_rad[6];             /* last goal crank angles */
     double measured_pose[6];        /* last FK result, next FK's initial guess */
