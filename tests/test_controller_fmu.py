@@ -261,3 +261,26 @@ def test_nonfinite_input_faults_holds_and_is_logged():
     assert "current[4]" in " ".join(messages)
     slave.terminate()
     slave.freeInstance()
+
+
+def test_cascade_condition_is_the_frobenius_bound_of_the_exact_condition():
+    # The cascade only needs cond(G_u) <= limits.singularity_cond_max: it reports the bound
+    # |A|_F |A^-1|_F of the scaled G_u at the measured pose, which is >= the exact 2-norm
+    # condition and <= 6 times it, and takes the exact SVD only above the limit.
+    controller = CascadeController(ROBOT, kind="circle")
+    plant = IdealServoPlant()
+    core = ControllerCore(ROBOT)
+    length = ROBOT["geometry.characteristic_length"]
+    goal = controller.reset()
+    for k in range(400):
+        out = controller.step(*plant.measure(goal, np.zeros(3)))
+        goal = out["goal_position_rad"]
+        if k % 50 == 49:
+            jacobian, _ = core.loop_jacobian(out["pose_measured"], np.zeros(6))
+            scaled = np.asarray(jacobian).reshape(24, 6)[6::3].copy()
+            scaled[:, 3:] /= length
+            exact = np.linalg.cond(scaled)
+            frobenius = np.linalg.norm(scaled) * np.linalg.norm(np.linalg.inv(scaled))
+            assert out["cond"] == pytest.approx(frobenius, rel=1e-9)
+            assert exact <= out["cond"] <= 6.0 * exact
+            assert out["cond"] <= ROBOT["limits.singularity_cond_max"]

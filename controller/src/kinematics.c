@@ -283,6 +283,27 @@ rss6_status rss6i_gu_condition(const rss6_model *model, rss6_data *data)
             scaled[i][j] = j < 3 ? g : g / model->characteristic_length_m;
         }
     }
+    if (data->condition_bound_ok && data->Gu_valid) {
+        /* cond_2(A) <= |A|_F |A^-1|_F; A^-1 = S^-1 G_u^-1 from the LU factors of G_u. The
+         * bound is about 3 cond_2 in the workspace, so it decides most poses without the
+         * SVD; above the limit the exact condition decides. */
+        double norm2 = 0.0, inverse_norm2 = 0.0;
+        for (int i = 0; i < RSS6_N_POSE; ++i) {
+            double e[6] = {0.0}, x[6];
+            e[i] = 1.0;
+            rss6i_lu6_solve(data->Gu_lu, data->Gu_pivot, e, x);
+            for (int j = 0; j < RSS6_N_POSE; ++j) {
+                double row_scale = j < 3 ? 1.0 : model->characteristic_length_m;
+                inverse_norm2 += x[j] * x[j] * row_scale * row_scale;
+                norm2 += scaled[i][j] * scaled[i][j];
+            }
+        }
+        double bound = sqrt(norm2 * inverse_norm2);
+        if (bound <= model->singularity_cond_max) {
+            data->cond = bound;
+            return RSS6_OK;
+        }
+    }
     data->cond = rss6i_cond6(scaled);
     if (!data->Gu_valid || !(data->cond <= model->singularity_cond_max)) {
         rss6i_set_failure(data, -1, -1);

@@ -86,6 +86,11 @@ typedef struct rss6_data {
     int fail_leg;                           /* 0-based leg of the last failure, -1: none */
     int fail_joint;                         /* RSS6_JOINT_* of the last failure, -1: none */
     int fk_iterations;                      /* Newton steps of the last forward kinematics */
+    int condition_bound_ok;                 /* 1: where the Frobenius bound
+                                             * |A|_F |A^-1|_F >= cond is within
+                                             * singularity_cond_max, it stands in for the
+                                             * exact condition (cond holds the bound); 0 (the
+                                             * default): always the exact SVD condition */
 } rss6_data;
 
 /* RSS6_OK if every constant is finite and physical (positive lengths and masses, ordered
