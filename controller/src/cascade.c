@@ -341,6 +341,7 @@ rss6_status rss6_cascade_reset(const rss6_cascade_config *config, rss6_cascade *
     memset(cascade, 0, sizeof *cascade);
     rss6_data_init(&cascade->data);
     cascade->data.condition_bound_ok = 1; /* feasibility needs cond <= limit, not its value */
+    cascade->data.model_checked = 1; /* config->model passed rss6_model_check in configure */
     rss6_monitor_reset(&cascade->monitor);
     rss6_impedance_reset(&cascade->impedance);
     const double *start = config->trajectory.start_pose;

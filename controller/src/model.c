@@ -22,7 +22,7 @@ rss6_status rss6i_enter(const rss6_model *model, rss6_data *data, const double *
                          const double *b, int nb)
 {
     rss6i_set_failure(data, -1, -1);
-    if (rss6_model_check(model) != RSS6_OK) {
+    if (!data->model_checked && rss6_model_check(model) != RSS6_OK) {
         return RSS6_ERR_BAD_MODEL;
     }
     if (!rss6i_all_finite(a, na) || (b != NULL && !rss6i_all_finite(b, nb))) {
@@ -128,6 +128,7 @@ void rss6_data_init(rss6_data *data)
     data->cond = 0.0;
     data->fk_iterations = 0;
     data->condition_bound_ok = 0;
+    data->model_checked = 0;
     rss6i_set_failure(data, -1, -1);
 }
 

@@ -91,6 +91,9 @@ typedef struct rss6_data {
                                              * singularity_cond_max, it stands in for the
                                              * exact condition (cond holds the bound); 0 (the
                                              * default): always the exact SVD condition */
+    int model_checked;                      /* 1: the caller passes one model, checked once
+                                             * and constant (the cascade's config); the
+                                             * per-call rss6_model_check is skipped */
 } rss6_data;
 
 /* RSS6_OK if every constant is finite and physical (positive lengths and masses, ordered
