@@ -163,6 +163,27 @@ def test_collision_stop_yields_while_the_force_lasts_then_holds_and_recovers_smo
     assert_allclose(outputs[k_resume - 1]["pose_cmd"][:3], hold[:3], atol=1e-4)
 
 
+def test_tracking_resumes_from_rest_and_ramps_up_to_the_path_speed_over_blend_in_time():
+    # After a stop the trajectory clock restarts at rest (quintic rate ramp over
+    # blend_in_time) instead of at the circle's full speed a w (a speed step the plant's
+    # monitor took for a second collision 14 ms after the resume).
+    pulse = lambda t: np.array([0, 8.0, 0]) if 1.1 <= t < 1.12 else NO_FORCE
+    outputs = run(CascadeController(ROBOT, kind="circle"), pulse, 3.4)
+    k_stop = first(outputs, Mode.COLLISION_STOP)
+    k_resume = k_stop + first(outputs[k_stop:], Mode.TRACKING)
+    assert np.all(modes(outputs[k_resume:]) == Mode.TRACKING)
+    position = np.array([o["pose_cmd"][:3] for o in outputs])
+    speed = np.linalg.norm(np.diff(position, axis=0), axis=1) / PERIOD_S
+    path_speed = 0.025 * 2.0
+    ramp_ticks = int(round(ROBOT["controller.trajectory.blend_in_time"] / PERIOD_S))
+    assert speed[k_resume:k_resume + 10].max() < 0.01 * path_speed
+    assert speed[k_resume + ramp_ticks // 2] == pytest.approx(0.5 * path_speed, rel=0.05)
+    assert_allclose(speed[k_resume + ramp_ticks + 5:], path_speed, rtol=0.01)
+    # the path itself is unchanged: still the circle of radius a about home
+    radius = np.linalg.norm(position[k_resume:, :2] - HOME[:2], axis=1)
+    assert_allclose(radius, 0.025, rtol=1e-9)
+
+
 def test_persistent_force_complies_then_recovers_to_the_pose_held_before():
     force = np.array([5.0, 0.0, 0.0])
     push = lambda t: force if 0.2 <= t < 1.7 else NO_FORCE

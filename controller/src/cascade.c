@@ -450,10 +450,43 @@ static void wanted_pose(const rss6_cascade_config *config, rss6_cascade *cascade
         }
     }
     if (mode == RSS6_MODE_TRACKING) {
-        double t = (double)cascade->trajectory_ticks * config->period_s;
-        double unused_pose[6], unused_rate[6];
-        rss6_trajectory_eval(&config->trajectory, t + config->lead_s, pose, rate, acc);
-        rss6_trajectory_eval(&config->trajectory, t, unused_pose, unused_rate, cascade->model_acc);
+        /* Trajectory time: periods in TRACKING minus the time the resume ramps took. After a
+         * stop the clock restarts from rest, its rate s(r) the quintic 0 -> 1 over
+         * blend_in_time (r = time since resume / blend_in_time), so the path resumes at rest
+         * and C2 instead of at its full speed (a speed step the monitor took for a collision). */
+        double h = config->period_s, ramp_s = config->trajectory.blend_in_s;
+        if (before != RSS6_MODE_TRACKING && ramp_s > 0.0) {
+            cascade->resume_ticks = 0;
+            cascade->resuming = 1;
+            cascade->resume_origin_s =
+                (double)cascade->trajectory_ticks * h - cascade->trajectory_offset_s;
+        }
+        double t = (double)cascade->trajectory_ticks * h - cascade->trajectory_offset_s;
+        double sigma = 1.0, sigma_rate = 0.0;
+        if (cascade->resuming) {
+            double r = (double)cascade->resume_ticks * h / ramp_s;
+            if (r >= 1.0) {
+                cascade->resuming = 0;
+                cascade->trajectory_offset_s += 0.5 * ramp_s; /* the ramp covered half of it */
+                t = (double)cascade->trajectory_ticks * h - cascade->trajectory_offset_s;
+            } else {
+                sigma = r * r * r * (10.0 + r * (-15.0 + 6.0 * r));
+                sigma_rate = 30.0 * r * r * (1.0 - r) * (1.0 - r) / ramp_s;
+                t = cascade->resume_origin_s + ramp_s * r * r * r * r * (2.5 + r * (-3.0 + r));
+                ++cascade->resume_ticks;
+            }
+        }
+        double ref_pose[6], ref_rate[6], ref_acc[6];
+        rss6_trajectory_eval(&config->trajectory, t + sigma * config->lead_s, pose, ref_rate,
+                             ref_acc);
+        for (int j = 0; j < 6; ++j) {
+            rate[j] = sigma * ref_rate[j];
+            acc[j] = sigma * sigma * ref_acc[j] + sigma_rate * ref_rate[j];
+        }
+        rss6_trajectory_eval(&config->trajectory, t, ref_pose, ref_rate, ref_acc);
+        for (int j = 0; j < 6; ++j) {
+            cascade->model_acc[j] = sigma * sigma * ref_acc[j] + sigma_rate * ref_rate[j];
+        }
         ++cascade->trajectory_ticks;
     } else if (mode == RSS6_MODE_COMPLIANT || mode == RSS6_MODE_RECOVERING) {
         rss6_impedance_step(&config->impedance, &cascade->impedance,

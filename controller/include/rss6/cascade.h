@@ -64,7 +64,11 @@ typedef struct rss6_cascade {
     rss6_data data;
     rss6_monitor_state monitor;
     rss6_impedance_state impedance;
-    long trajectory_ticks;          /* periods spent in TRACKING: trajectory time / period */
+    long trajectory_ticks;          /* periods spent in TRACKING */
+    double trajectory_offset_s;     /* trajectory time = ticks * period - this (resume ramps) */
+    int resuming;                   /* 1 while the clock ramps up after a stop */
+    long resume_ticks;              /* periods since tracking resumed */
+    double resume_origin_s;         /* trajectory time at the resume */
     double hold_pose[6];            /* y_hold: the pose commanded before leaving TRACKING */
     double stop_pose[6];            /* held in COLLISION_STOP: the measured pose at the stop */
     double feasible_pose[6];        /* last pose that passed rss6_check_pose */
