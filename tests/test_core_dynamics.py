@@ -7,22 +7,11 @@ from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 
 from controller.core import ControllerCore
-from models.params import load_robot
 from test_core_kinematics import leg_chain, platform_rotation
 
 # 8th-order central first derivative on offsets 1..4
 STENCIL = np.array([4.0 / 5.0, -1.0 / 5.0, 4.0 / 105.0, -1.0 / 280.0])
 STEP_S = 1e-3
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
-
-
-@pytest.fixture(scope="module")
-def core(robot):
-    return ControllerCore(robot)
 
 
 def derivative(samples):

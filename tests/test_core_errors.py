@@ -9,16 +9,6 @@ from controller.core import (BadModel, ControllerCore, ControllerCoreError, Join
 from models.params import DEFAULT_ROBOT_FILE, ParameterError, load_robot
 
 
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
-
-
-@pytest.fixture(scope="module")
-def core(robot):
-    return ControllerCore(robot)
-
-
 def test_every_error_is_a_controller_core_error():
     for error in (BadModel, JointLimitViolation, LibraryNotBuilt, NoConvergence, NonFiniteInput,
                   NoState, SingularConfiguration, UnreachablePose):

@@ -4,20 +4,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from controller.core import ControllerCore
-from models.params import load_robot
 from test_core_dynamics import virtual_work_terms
 from test_core_kinematics import platform_rotation, workspace_poses
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
-
-
-@pytest.fixture(scope="module")
-def core(robot):
-    return ControllerCore(robot)
 
 
 def actuated_jacobian(core, pose):

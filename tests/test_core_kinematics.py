@@ -7,20 +7,9 @@ from numpy.testing import assert_allclose
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from controller.core import ControllerCore, UnreachablePose
-from models.params import load_robot
+from controller.core import UnreachablePose
 
 ROTATION_SPAN_RAD = 0.05
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
-
-
-@pytest.fixture(scope="module")
-def core(robot):
-    return ControllerCore(robot)
 
 
 def platform_rotation(pose):
