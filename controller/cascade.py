@@ -120,7 +120,8 @@ _OUTPUT_ARRAYS = ("goal_position_rad", "wrench_est", "pose_cmd", "pose_measured"
 class _Output(ctypes.Structure):
     _fields_ = [("goal_position_rad", _D6), ("mode", ctypes.c_int), ("wrench_est", _D6),
                 ("pose_cmd", _D6), ("pose_measured", _D6), ("tau_expected_Nm", _D6),
-                ("tau_diff_Nm", _D6), ("clamped", ctypes.c_int), ("cond", ctypes.c_double)]
+                ("tau_diff_Nm", _D6), ("clamped", ctypes.c_int), ("cond", ctypes.c_double),
+                ("waiting", ctypes.c_int)]
 
 
 class _SettingSpec(ctypes.Structure):
@@ -281,7 +282,8 @@ class CascadeController:
         dict
             ``goal_position_rad``, ``wrench_est``, ``pose_cmd``, ``pose_measured``,
             ``tau_expected_Nm``, ``tau_diff_Nm`` (arrays of 6), ``mode`` (:class:`Mode`),
-            ``clamped`` (bool), ``cond`` (float).
+            ``clamped`` (bool), ``cond`` (float), ``waiting`` (bool: no valid measurement
+            yet, the start goals are held and the monitor has not started).
 
         Raises
         ------
@@ -298,7 +300,8 @@ class CascadeController:
             name = self._lib.rss6_status_name(status).decode()
             raise CascadeFault(f"cascade step latched FAULT: {name}", name)
         result = {name: np.array(getattr(output, name)) for name in _OUTPUT_ARRAYS}
-        result.update(mode=Mode(output.mode), clamped=bool(output.clamped), cond=output.cond)
+        result.update(mode=Mode(output.mode), clamped=bool(output.clamped), cond=output.cond,
+                      waiting=bool(output.waiting))
         return result
 
     def trajectory(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

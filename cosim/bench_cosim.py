@@ -8,12 +8,12 @@ Figures:
   splits into ``fmu_exchange_fraction`` (inside the FMUs' get/set calls) and
   ``master_own_fraction`` (the master's own Python).
 - ``vs_fmpy_ssp_ratio``: our wall time / fmpy.ssp.simulate_ssp's for the default system's
-  `.ssd`, same FMUs, same step and scheme (Jacobi). fmpy's SSP run starts every connector at
-  zero; the real controller refuses the zero servo registers this feeds it at its second step
-  (``fmpy_ssp_real_system`` says how), so the comparison runs the real plant and bus with a
-  stub controller (cosim.stubs) at 2 ms (the bus's period, fmpy has one step for all).
-  ``vs_fmpy_ssp_ratio_stubs`` is the same with every component a stub at 1 ms: the masters'
-  own cost, nearly nothing else.
+  `.ssd` with its three real FMUs, same step (2 ms: the bus's and controller's period, fmpy
+  has one step for all) and scheme (Jacobi, every connector zero before the first step; the
+  controller waits for its first valid measurement, docs/controller.md).
+  ``vs_fmpy_ssp_ratio_stub_controller`` is the same with a stub controller (cosim.stubs; the
+  figure before the controller could run under fmpy), ``vs_fmpy_ssp_ratio_stubs`` with every
+  component a stub at 1 ms: the masters' own cost, nearly nothing else.
 """
 from __future__ import annotations
 
@@ -57,17 +57,13 @@ def measure(args) -> dict:
 
     with tempfile.TemporaryDirectory(prefix="rss6-bench-") as folder:
         stubs = {role: build_stub_fmu(role, Path(folder)) for role in CONTRACTS}
-        for label, sources, step_s in (("", {"controller": stubs["controller"]}, 0.002),
+        for label, sources, step_s in (("", {}, 0.002),
+                                       ("_stub_controller", {"controller": stubs["controller"]},
+                                        0.002),
                                        ("_stubs", stubs, 0.001)):
             ours_wall_s, fmpy_wall_s = _against_fmpy(stop_s, step_s, sources)
             figures[f"ours_wall_s{label}"] = ours_wall_s
             figures[f"fmpy_ssp_wall_s{label}"] = fmpy_wall_s
             figures[f"vs_fmpy_ssp_ratio{label}"] = ours_wall_s / fmpy_wall_s
     figures["not_slower_than_fmpy_ssp"] = figures["vs_fmpy_ssp_ratio"] <= 1.0
-    # last: when it fails, fmpy's SSP run leaves its FMU instances allocated
-    try:
-        simulate_with_fmpy(DEFAULT_SYSTEM, 0.01, 0.002)
-        figures["fmpy_ssp_real_system"] = "runs"
-    except Exception as error:  # noqa: BLE001 - reported, not raised: it is a figure
-        figures["fmpy_ssp_real_system"] = f"fails: {error}"
     return figures

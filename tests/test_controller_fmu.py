@@ -284,3 +284,50 @@ def test_cascade_condition_is_the_frobenius_bound_of_the_exact_condition():
             assert out["cond"] == pytest.approx(frobenius, rel=1e-9)
             assert exact <= out["cond"] <= 6.0 * exact
             assert out["cond"] <= ROBOT["limits.singularity_cond_max"]
+
+
+def test_fmu_waits_for_a_valid_measurement_without_fault_then_faults_as_before():
+    # fmpy's SSP run: every connector zero at the first step (bus_ok false), then the bus's
+    # reading of zero servo registers (0 ticks = -pi rad), which no pose explains
+    messages = []
+    slave = instantiate(messages)
+    vrs = slave.vrs
+    goal_vrs = [vrs[n] for n in names("goal_position")]
+    input_vrs = [vrs[n] for p in ("position", "velocity", "current") for n in names(p)]
+    start_goal = slave.getReal(goal_vrs)
+    assert slave.getBoolean([vrs["waiting"]]) == [True]
+    slave.setReal(input_vrs, [0.0] * 18)
+    slave.setBoolean([vrs["bus_ok"]], [False])
+    slave.doStep(0.0, PERIOD_S)
+    slave.setBoolean([vrs["bus_ok"]], [True])
+    slave.setReal(input_vrs[:6], [-math.pi] * 6)
+    slave.doStep(PERIOD_S, PERIOD_S)
+    assert slave.getBoolean([vrs["waiting"]]) == [True]
+    assert slave.getInteger([vrs["mode"]]) == [Mode.TRACKING]
+    assert slave.getReal(goal_vrs) == start_goal
+    slave.setReal(input_vrs[:6], start_goal)
+    slave.doStep(2 * PERIOD_S, PERIOD_S)
+    assert slave.getBoolean([vrs["waiting"]]) == [False]
+    assert slave.getInteger([vrs["mode"]]) == [Mode.TRACKING]
+    assert not messages
+    slave.setReal(input_vrs[:6], [-math.pi] * 6)
+    with pytest.raises(FMICallException):
+        slave.doStep(3 * PERIOD_S, PERIOD_S)
+    assert slave.getInteger([vrs["mode"]]) == [Mode.FAULT]
+    assert "cannot be explained by the model" in " ".join(messages)
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_fmu_nonfinite_input_before_any_valid_measurement_faults():
+    messages = []
+    slave = instantiate(messages)
+    vrs = slave.vrs
+    slave.setBoolean([vrs["bus_ok"]], [False])
+    slave.setReal([vrs["velocity[2]"]], [math.inf])
+    with pytest.raises(FMICallException):
+        slave.doStep(0.0, PERIOD_S)
+    assert slave.getInteger([vrs["mode"]]) == [Mode.FAULT]
+    assert "velocity[2]" in " ".join(messages)
+    slave.terminate()
+    slave.freeInstance()

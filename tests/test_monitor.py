@@ -319,3 +319,44 @@ def test_forces_during_startup_are_ignored():
     weight = [0.0, 0.0, -6.0, 0.0, 0.0, 0.0]  # currents still at 0: the estimate shows weight
     assert all(monitor.update(weight) == Mode.TRACKING for _ in range(startup_ticks))
     assert [monitor.update(weight) for _ in range(10)][-1] == Mode.COLLISION_STOP
+
+
+def test_waits_for_a_valid_measurement_holding_the_start_then_runs_as_if_started_then():
+    # fmpy's SSP run starts every connector at zero: first no bus (bus_ok false), then the
+    # bus's reading of zero servo registers (0 ticks = -pi rad), which no pose explains
+    controller = CascadeController(ROBOT, kind="circle")
+    start_goal = controller.reset()
+    zeros, unreachable = np.zeros(6), np.full(6, -np.pi)
+    for position, bus_ok in ((zeros, False), (unreachable, True), (unreachable, True)):
+        out = controller.step(position, zeros, zeros, bus_ok=bus_ok)
+        assert out["waiting"] and out["mode"] == Mode.TRACKING
+        assert_allclose(out["goal_position_rad"], start_goal, atol=0)
+        assert_allclose(out["pose_cmd"], HOME, atol=0)  # the trajectory clock has not started
+        assert_allclose(out["wrench_est"], np.zeros(6), atol=0)
+    # from the first valid measurement on it equals a controller that never waited
+    fresh = CascadeController(ROBOT, kind="circle")
+    fresh.reset()
+    plants = [IdealServoPlant(), IdealServoPlant()]
+    goals = [start_goal, start_goal]
+    for _ in range(300):
+        outs = [c.step(*p.measure(g, NO_FORCE)) for c, p, g in zip((controller, fresh), plants,
+                                                                    goals)]
+        assert not outs[0]["waiting"] and not outs[1]["waiting"]
+        for key in ("goal_position_rad", "pose_cmd", "wrench_est", "tau_diff_Nm"):
+            assert_allclose(outs[0][key], outs[1][key], atol=0, err_msg=key)
+        assert outs[0]["mode"] == outs[1]["mode"]
+        goals = [o["goal_position_rad"] for o in outs]
+    assert not np.allclose(goals[0], start_goal)  # the circle moved the goals
+    # once it has measured, an unexplainable reading latches FAULT exactly as before
+    with pytest.raises(CascadeFault):
+        controller.step(unreachable, zeros, zeros)
+    assert controller.step(*plants[0].measure(goals[0], NO_FORCE))["mode"] == Mode.FAULT
+
+
+def test_nonfinite_input_while_waiting_still_faults():
+    controller = CascadeController(ROBOT, kind="hold")
+    controller.reset()
+    zeros = np.zeros(6)
+    with pytest.raises(CascadeFault, match="NONFINITE"):
+        controller.step(zeros, np.full(6, np.inf), zeros, bus_ok=False)
+    assert controller.step(zeros, zeros, zeros, bus_ok=False)["mode"] == Mode.FAULT

@@ -80,14 +80,31 @@ def _agreement(sources, stop_time_s, step_s, tolerance=1e-12):
     return reference
 
 
-def test_fmpy_ssp_and_our_master_agree_on_the_real_plant_and_bus(stubs):
-    # the real controller refuses the zero registers of fmpy's first exchange (its FK finds
-    # them singular), so a stub takes its place; plant and bus are the real FMUs. fmpy
-    # accumulates time (t += h) where we take n * h, hence 1e-9 rather than 1e-12.
-    reference = _agreement({"controller": stubs["controller"]}, 0.1, 0.002, tolerance=1e-9)
-    # the plant moved under the stub's commands: the comparison is not of constants
+def test_fmpy_ssp_and_our_master_agree_on_the_real_system():
+    # the three real FMUs, 0.5 s at 2 ms (the bus's and controller's period; fmpy has one step
+    # for all). fmpy starts every connector at zero: the controller first sees bus_ok false,
+    # then the bus's reading of the zero registers (0 ticks, no pose), and waits, holding the
+    # start goals, until the plant's real registers come through. fmpy accumulates time
+    # (t += h) where we take n * h, hence 1e-9 rather than 1e-12.
+    stop_s, step_s = 0.5, 0.002
+    reference, _ = simulate_with_fmpy(DEFAULT_SYSTEM, stop_s, step_s)
+    names = [n for n in reference.dtype.names if n != "time"]
+    assert {"controller.mode", "bus.bus_ok", "plant.pose[3]"} <= set(names)
+    ours = simulate_like_fmpy(DEFAULT_SYSTEM, stop_s, step_s, names + ["controller.waiting"])
+    assert len(ours) == len(reference) == round(stop_s / step_s)
+    assert_allclose(ours["time"], reference["time"], atol=1e-12)
+    for name in names:
+        assert_allclose(ours[name].astype(float), reference[name].astype(float),
+                        rtol=1e-9, atol=1e-9, err_msg=name)
+    # the controller waited for the first two exchanges only, and never faulted
+    assert ours["controller.waiting"][:2].all() and not ours["controller.waiting"][2:].any()
+    assert (reference["controller.mode"] == 0).all()
+    assert reference["bus.bus_ok"].all()
+    # the loop carried something: the plant moved (the kick of fmpy's zero goal at the first
+    # step, then the controller's goals) and the bus read it
     assert np.ptp(reference["plant.pose[3]"]) > 1e-3
-    assert np.ptp(reference["bus.position[1]"]) > 1e-3
+    assert np.ptp(reference["bus.position[1]"][1:]) > 1e-3  # after the zero-register reading
+    assert np.ptp(reference["controller.goal_position[1]"]) > 0.0
 
 
 def test_fmpy_ssp_and_our_master_agree_on_stub_components(stubs):

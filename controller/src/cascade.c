@@ -521,6 +521,7 @@ static void fill_output(const rss6_cascade *cascade, int clamped, rss6_cascade_o
     }
     output->clamped = clamped;
     output->cond = cascade->cond;
+    output->waiting = !cascade->measured_valid;
 }
 
 static rss6_status fault(rss6_cascade *cascade, rss6_status status, rss6_cascade_output *output)
@@ -542,7 +543,22 @@ rss6_status rss6_cascade_step(const rss6_cascade_config *config, rss6_cascade *c
         return RSS6_OK;
     }
     rss6_mode before = cascade->monitor.mode;
-    if (input->bus_ok) {
+    if (!cascade->measured_valid) {
+        /* Waiting for the first valid measurement: e.g. a master that starts every connector
+         * at zero (fmpy's SSP run) feeds zero servo registers, far from any pose the FK can
+         * reach. Hold the start goals; the monitor starts with the first usable reading. */
+        if (input->bus_ok) {
+            rss6_cascade probe = *cascade;
+            if (monitor_period(config, &probe, input) == RSS6_OK) {
+                *cascade = probe;
+                cascade->measured_valid = 1;
+            }
+        }
+        if (!cascade->measured_valid) {
+            fill_output(cascade, 0, output);
+            return RSS6_OK;
+        }
+    } else if (input->bus_ok) {
         rss6_status status = monitor_period(config, cascade, input);
         if (status != RSS6_OK) {
             return fault(cascade, status, output);

@@ -40,6 +40,7 @@ static void setup_defaults(void *data)
     strcpy(d->trajectory_kind, CC_DEFAULT_TRAJECTORY_KIND);
     d->waypoint_file[0] = '\0';
     d->input.bus_ok = 1;
+    d->output.waiting = 1; /* no measurement before the first step */
     memcpy(d->output.pose_cmd, d->settings + CC_SETTING_GEOMETRY_HOME_POSE, sizeof d->output.pose_cmd);
 }
 
@@ -211,6 +212,8 @@ static FmuAccess get_boolean(const void *data, fmi2ValueReference vr, fmi2Boolea
         *value = d->input.bus_ok ? fmi2True : fmi2False;
     } else if (vr == CC_VR_CLAMPED) {
         *value = d->output.clamped ? fmi2True : fmi2False;
+    } else if (vr == CC_VR_WAITING) {
+        *value = d->output.waiting ? fmi2True : fmi2False;
     } else {
         return FMU_ACCESS_UNKNOWN_VR;
     }
@@ -222,7 +225,7 @@ static FmuAccess set_boolean(void *data, fmi2ValueReference vr, fmi2Boolean valu
 {
     (void)phase;
     CascadeData *d = data;
-    if (vr == CC_VR_CLAMPED) {
+    if (vr == CC_VR_CLAMPED || vr == CC_VR_WAITING) {
         return FMU_ACCESS_NOT_SETTABLE;
     }
     if (vr != CC_VR_BUS_OK) {

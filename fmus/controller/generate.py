@@ -50,6 +50,9 @@ IO_VARIABLES = [
      "Force monitor mode: 0 TRACKING, 1 COLLISION_STOP, 2 COMPLIANT, 3 RECOVERING, 4 FAULT"),
     ("clamped", "Boolean", "output", 2, 1, None,
      "The wanted pose was infeasible this period and the last feasible one was kept"),
+    ("waiting", "Boolean", "output", 3, 1, None,
+     "No valid measurement yet (bus_ok false or the measured cranks give no pose): the start "
+     "pose's goals are held, mode stays TRACKING and the force monitor has not started"),
 ]
 STRING_PARAMETERS = [
     ("controller.trajectory.kind", 1, "TRAJECTORY_KIND",

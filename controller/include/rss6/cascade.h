@@ -81,6 +81,7 @@ typedef struct rss6_cascade {
     double cond;                    /* scaled G_u condition at the measured pose */
     double servo_integral_rad_s[6]; /* model of the servo's PI integral (feedforward part) */
     int filter_started;
+    int measured_valid;             /* 0 until the first valid measurement (bus_ok, FK ok) */
 } rss6_cascade;
 
 typedef struct rss6_cascade_input {
@@ -100,6 +101,7 @@ typedef struct rss6_cascade_output {
     double tau_diff_Nm[6];      /* tau_actual - u */
     int clamped;                /* 1: the wanted pose was infeasible this period */
     double cond;                /* scaled G_u condition at the measured pose */
+    int waiting;                /* 1: no valid measurement yet, the start goals are held */
 } rss6_cascade_output;
 
 /* Build and validate the config from a settings array (rss6_cascade_settings_count()
@@ -116,7 +118,10 @@ rss6_status rss6_cascade_reset(const rss6_cascade_config *config, rss6_cascade *
 
 /* One control period. RSS6_OK also in FAULT (latched, outputs held). A non-finite input, or
  * a measured state the model cannot explain (FK fails), latches FAULT, holds the last goal and
- * returns that status. */
+ * returns that status. Before the first valid measurement (bus_ok true and the force monitor,
+ * FK included, succeeds) the cascade is *waiting*: mode TRACKING, `waiting` set, the goals of
+ * rss6_cascade_reset held, nothing counted or advanced, and an FK failure is not a fault
+ * (non-finite inputs still are). */
 rss6_status rss6_cascade_step(const rss6_cascade_config *config, rss6_cascade *cascade,
                               const rss6_cascade_input *input, rss6_cascade_output *output);
 
