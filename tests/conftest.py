@@ -2,6 +2,8 @@
 import pytest
 
 from controller.core import ControllerCore
+from cosim.contracts import CONTRACTS
+from cosim.stubs import build_stub_fmu
 from models.params import load_robot
 
 
@@ -15,3 +17,10 @@ def robot():
 def core(robot):
     """The controller core with the default robot as its nominal model."""
     return ControllerCore(robot)
+
+
+@pytest.fixture(scope="session")
+def stubs(tmp_path_factory):
+    """One stub FMU per role that satisfies its contract (cosim.stubs), built once."""
+    folder = tmp_path_factory.mktemp("stubs")
+    return {role: build_stub_fmu(role, folder) for role in CONTRACTS}

@@ -9,12 +9,6 @@ from cosim.slave import FmuSlave
 from cosim.stubs import build_stub_fmu
 
 
-@pytest.fixture(scope="module")
-def stubs(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("stubs")
-    return {role: build_stub_fmu(role, folder) for role in CONTRACTS}
-
-
 @pytest.fixture()
 def scenario(tmp_path):
     path = tmp_path / "tiny.toml"

@@ -5,10 +5,8 @@ import numpy as np
 import pytest
 
 from cosim import ScenarioError, SimulationError, run_scenario
-from cosim.contracts import CONTRACTS
 from cosim.paths import DEFAULT_SYSTEM
 from cosim.results import compare, read_results
-from cosim.stubs import build_stub_fmu
 from rss6.cli import main as rss6
 
 SCENARIO = f'''description = "stub loop"
@@ -26,12 +24,6 @@ interval_s = 0.002
 signals = ["plant.pose[1]", "plant.ext_force[1]", "controller.mode", "bus.bus_ok",
            "plant.dxl_goal_position[1]", "controller.position[1]"]
 '''
-
-
-@pytest.fixture(scope="module")
-def stubs(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("stubs")
-    return {role: build_stub_fmu(role, folder) for role in CONTRACTS}
 
 
 @pytest.fixture()
