@@ -59,15 +59,57 @@ def tracking(results: np.ndarray, amplitude_m: float, settle_s: float = 0.0,
             "passed": bool(rms_pct <= TRACKING_RMS_PCT_MAX)}
 
 
-def id_check(results: np.ndarray, settle_s: float = 0.0) -> dict:
+def _band_limited(values: np.ndarray, time_s: np.ndarray, band_s: float
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Centred moving average of `values` (rows at `time_s`) over `band_s`: (centre times,
+    averages) for the rows whose whole window lies inside the record.
+
+    Raises
+    ------
+    ValueError
+        The record is too coarse for the window (fewer than 11 samples per window).
+    """
+    interval_s = float(np.median(np.diff(time_s)))
+    half = int(round(0.5 * band_s / interval_s))
+    if half < 5:
+        raise ValueError(f"id_check: band_s = {band_s} s needs records at most "
+                         f"{band_s / 10} s apart, they are {interval_s} s apart")
+    kernel = np.full(2 * half + 1, 1.0 / (2 * half + 1))
+    averaged = np.column_stack([np.convolve(values[:, j], kernel, "valid")
+                                for j in range(values.shape[1])])
+    return time_s[half:len(time_s) - half], averaged
+
+
+def id_check(results: np.ndarray, settle_s: float = 0.0, band_s: float = 0.0) -> dict:
     """RMS of the controller's expected minus the plant's true joint torques after
-    `settle_s`, in % of the true torques' peak (SPEC: id_check)."""
+    `settle_s`, in % of the true torques' peak (SPEC: id_check).
+
+    With `band_s` > 0 both torques are first averaged over a centred window of `band_s`
+    (zero phase, the same on both), so the figure compares the model with the truth in the
+    trajectory's band: the servos' own limit cycle (the position PID hunting by a tick, a
+    tick is about a third of the peak torque here) puts 10-500 Hz dither on the true shaft
+    torque that no rigid-body model predicts. That dither is reported apart
+    (``servo_dither_rms_Nm``), and ``rms_diff_raw_pct`` is the figure on the raw samples.
+    """
     keep = _after(results, settle_s)
-    expected = _columns(results, "controller.tau_expected", LEGS)[keep]
-    true = _columns(results, "plant.joint_torque", LEGS)[keep]
-    peak = float(np.max(np.abs(true)))
-    rms_pct = 100.0 * float(np.sqrt(np.mean((expected - true) ** 2))) / peak
-    return {"rms_diff_pct": rms_pct, "true_torque_peak_Nm": peak,
+    time_s = results["time"]
+    expected = _columns(results, "controller.tau_expected", LEGS)
+    true = _columns(results, "plant.joint_torque", LEGS)
+    peak = float(np.max(np.abs(true[keep])))
+    raw_pct = 100.0 * float(np.sqrt(np.mean((expected[keep] - true[keep]) ** 2))) / peak
+    figures = {"rms_diff_raw_pct": raw_pct, "true_torque_peak_Nm": peak}
+    rms_pct = raw_pct
+    if band_s > 0.0:
+        centre_s, expected_band = _band_limited(expected, time_s, band_s)
+        _, true_band = _band_limited(true, time_s, band_s)
+        settled = centre_s >= settle_s - 1e-12
+        if not settled.any():
+            raise ValueError(f"id_check: no {band_s} s window ends after t = {settle_s} s")
+        rms_pct = 100.0 * float(np.sqrt(np.mean(
+            (expected_band[settled] - true_band[settled]) ** 2))) / peak
+        dither_Nm = true[np.searchsorted(time_s, centre_s[settled])] - true_band[settled]
+        figures["servo_dither_rms_Nm"] = float(np.sqrt(np.mean(dither_Nm ** 2)))
+    return {"rms_diff_pct": rms_pct, **figures,
             "passed": bool(rms_pct <= ID_RMS_DIFF_PCT_MAX)}
 
 

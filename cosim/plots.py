@@ -55,8 +55,11 @@ def torque_plot(results, out_dir: Path) -> list[Path]:
     plt = _pyplot()
     fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
     for leg, ax in enumerate(axes.flat, 1):
-        ax.plot(results["time"], results[f"controller.tau_expected[{leg}]"], "--", label="expected")
-        ax.plot(results["time"], results[f"plant.joint_torque[{leg}]"], label="true")
+        # the true torque under the expected one: it carries the servos' dither
+        ax.plot(results["time"], results[f"plant.joint_torque[{leg}]"], color="tab:orange",
+                alpha=0.5, lw=0.8, label="true")
+        ax.plot(results["time"], results[f"controller.tau_expected[{leg}]"], "--",
+                color="tab:blue", label="expected")
         ax.set(ylabel=f"τ{leg} [N·m]")
     axes[0, 0].legend()
     for ax in axes[-1]:
