@@ -303,7 +303,7 @@ int rss6_cascade_configure(rss6_cascade_config *config, const double *s,
  * damping; the error is that torque through the inverse of the servo's PI,
  * e = (tau / K_P - r I) / (1 + r h), I <- I + e h with r = K_I / K_P, so that the servo's own
  * integral carries the static load once it has built up (as it does on the real servo).
- * `checked`: data already holds the pose's IK, G and G_u factors from a successful
+ * `checked`: data already holds the pose's IK, G and G_u^-1 from a successful
  * rss6_check_pose of this pose (the usual case: no second IK, Jacobian or SVD); otherwise the
  * pose is checked here. */
 static rss6_status crank_goal(const rss6_cascade_config *config, rss6_cascade *cascade,

@@ -2,66 +2,80 @@
 #include "internal.h"
 #include "rss6/dynamics.h"
 
-/* f = m (a_com - g) and n = I alpha + omega x I omega of one body (I in B, about the COM). */
-static void body_wrench(const rss6_model *model, double mass, const double inertia_B[3][3],
-                        const double acc_com_B[3], const double omega_B[3],
-                        const double alpha_B[3], double force_B[3], double moment_B[3])
+/* f = m (a_com - g) and n = I alpha + omega x I omega of one body, given I omega and
+ * I alpha (B components, I about the COM). */
+static void body_wrench(const rss6_model *model, double mass, const double acc_com_B[3],
+                        const double omega_B[3], const double inertia_omega_B[3],
+                        const double inertia_alpha_B[3], double force_B[3], double moment_B[3])
 {
-    double spin[3], gyro[3], inertial[3];
+    double gyro[3];
     for (int k = 0; k < 3; ++k) {
         force_B[k] = mass * (acc_com_B[k] - model->gravity_B_mps2[k]);
     }
-    m3_apply(inertia_B, omega_B, spin);
-    v3_cross(omega_B, spin, gyro);
-    m3_apply(inertia_B, alpha_B, inertial);
+    v3_cross(omega_B, inertia_omega_B, gyro);
     for (int k = 0; k < 3; ++k) {
-        moment_B[k] = inertial[k] + gyro[k];
+        moment_B[k] = inertia_alpha_B[k] + gyro[k];
     }
 }
 
-/* Inertia sum_k I_k e_k e_k^T for an orthonormal triad e_k (B components). */
-static void principal_inertia_B(const double moments[3], const double *axes[3], double out[3][3])
+/* out = (sum_k I_k e_k e_k^T) v for an orthonormal triad e_k (B components). */
+static void principal_inertia_apply(const double moments[3], const double *axes[3],
+                                    const double v[3], double out[3])
 {
+    double along[3];
+    for (int k = 0; k < 3; ++k) {
+        along[k] = moments[k] * v3_dot(axes[k], v);
+    }
     for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) {
-            out[i][j] = moments[0] * axes[0][i] * axes[0][j] + moments[1] * axes[1][i] * axes[1][j]
-                        + moments[2] * axes[2][i] * axes[2][j];
-        }
+        out[i] = along[0] * axes[0][i] + along[1] * axes[1][i] + along[2] * axes[2][i];
     }
 }
 
-/* The platform chain P-P-P-R(yaw)-R(pitch)-R(roll): tau[0:3] = F, tau[3:6] = E^T n_P. */
-static void platform_rnea(const rss6_model *model, const double q[6], const double qd[6],
-                          const double qdd[6], double tau[6])
+/* out = (I_t 1 + (I_a - I_t) d d^T) v: a body symmetric about the unit axis d. */
+static void axial_inertia_apply(double axial, double transverse, const double d[3],
+                                const double v[3], double out[3])
 {
-    double R[3][3], E[3][3], omega[3], alpha[3], alpha_rate[3], com_B[3], acc_com[3];
-    double tangential[3], centripetal[3], inertia_B[3][3], force[3], moment[3], lever[3];
-    rss6i_pose_rotation(q, R);
-    rss6i_rate_matrix(q, E);
+    double along = (axial - transverse) * v3_dot(d, v);
+    for (int k = 0; k < 3; ++k) {
+        out[k] = transverse * v[k] + along * d[k];
+    }
+}
+
+/* out = R I_P R^T v: the platform inertia in B. */
+static void platform_inertia_apply(const rss6_model *model, const double R_BP[3][3],
+                                   const double v_B[3], double out_B[3])
+{
+    double v_P[3], inertia_v_P[3];
+    m3_apply_t(R_BP, v_B, v_P);
+    m3_apply(model->platform_inertia_P_kgm2, v_P, inertia_v_P);
+    m3_apply(R_BP, inertia_v_P, out_B);
+}
+
+/* The platform chain P-P-P-R(yaw)-R(pitch)-R(roll) at the orientation R_BP with rate matrix
+ * E: tau[0:3] = F, tau[3:6] = E^T n_P. */
+static void platform_rnea(const rss6_model *model, const double R_BP[3][3],
+                          const double E[3][3], const double qd[6], const double qdd[6],
+                          double tau[6])
+{
+    double omega[3], alpha[3], alpha_rate[3], com_B[3], acc_com[3];
+    double tangential[3], centripetal[3], inertia_omega[3], inertia_alpha[3];
+    double force[3], moment[3], lever[3];
     m3_apply(E, &qd[3], omega);
     m3_apply(E, &qdd[3], alpha);
-    rss6i_rate_matrix_dot_times_rate(q, qd, alpha_rate);
+    rss6i_rate_matrix_dot_times_rate(E, qd, alpha_rate);
     for (int k = 0; k < 3; ++k) {
         alpha[k] += alpha_rate[k];
     }
-    m3_apply(R, model->platform_com_P_m, com_B);
+    m3_apply(R_BP, model->platform_com_P_m, com_B);
     v3_cross(alpha, com_B, tangential);
     v3_centripetal(omega, com_B, centripetal);
     for (int k = 0; k < 3; ++k) {
         acc_com[k] = qdd[k] + tangential[k] + centripetal[k];
     }
-    for (int i = 0; i < 3; ++i) { /* R I_P R^T */
-        for (int j = 0; j < 3; ++j) {
-            double sum = 0.0;
-            for (int a = 0; a < 3; ++a) {
-                for (int b = 0; b < 3; ++b) {
-                    sum += R[i][a] * model->platform_inertia_P_kgm2[a][b] * R[j][b];
-                }
-            }
-            inertia_B[i][j] = sum;
-        }
-    }
-    body_wrench(model, model->platform_mass_kg, inertia_B, acc_com, omega, alpha, force, moment);
+    platform_inertia_apply(model, R_BP, omega, inertia_omega);
+    platform_inertia_apply(model, R_BP, alpha, inertia_alpha);
+    body_wrench(model, model->platform_mass_kg, acc_com, omega, inertia_omega, inertia_alpha,
+                force, moment);
     v3_cross(com_B, force, lever);
     for (int k = 0; k < 3; ++k) {
         tau[k] = force[k];
@@ -78,23 +92,20 @@ static void leg_rnea(const rss6_model *model, const rss6_leg_frame *geom, const 
     rss6i_leg_motion_eval(model, geom, thetad, thetadd, &motion);
 
     /* rod: COM at c + com_along d, inertia axial along d, transverse about any normal */
-    double rod_com[3], rod_inertia[3][3], acc_rod[3], tangential[3], centripetal[3];
-    double rod_force[3], rod_moment[3], lever[3], tip_moment[3];
+    double rod_com[3], acc_rod[3], tangential[3], centripetal[3], inertia_omega[3];
+    double inertia_alpha[3], rod_force[3], rod_moment[3], lever[3], tip_moment[3];
     v3_scale(model->rod_com_along_m, geom->d, rod_com);
-    for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) {
-            rod_inertia[i][j] = (model->rod_inertia_axial_kgm2 - model->rod_inertia_transverse_kgm2)
-                                    * geom->d[i] * geom->d[j]
-                                + (i == j ? model->rod_inertia_transverse_kgm2 : 0.0);
-        }
-    }
     v3_cross(motion.alpha_rod, rod_com, tangential);
     v3_centripetal(motion.omega_rod, rod_com, centripetal);
     for (int k = 0; k < 3; ++k) {
         acc_rod[k] = motion.acc_tip[k] + tangential[k] + centripetal[k];
     }
-    body_wrench(model, model->rod_mass_kg, rod_inertia, acc_rod, motion.omega_rod,
-                motion.alpha_rod, rod_force, rod_moment);
+    axial_inertia_apply(model->rod_inertia_axial_kgm2, model->rod_inertia_transverse_kgm2,
+                        geom->d, motion.omega_rod, inertia_omega);
+    axial_inertia_apply(model->rod_inertia_axial_kgm2, model->rod_inertia_transverse_kgm2,
+                        geom->d, motion.alpha_rod, inertia_alpha);
+    body_wrench(model, model->rod_mass_kg, acc_rod, motion.omega_rod, inertia_omega,
+                inertia_alpha, rod_force, rod_moment);
     v3_cross(rod_com, rod_force, lever);
     for (int k = 0; k < 3; ++k) {
         tip_moment[k] = rod_moment[k] + lever[k]; /* about the crank tip */
@@ -104,17 +115,17 @@ static void leg_rnea(const rss6_model *model, const rss6_leg_frame *geom, const 
 
     /* crank: principal axes [e1, y_m, n1], COM along e1 */
     const double *axes[3] = {geom->e1, geom->y_m, geom->n1};
-    double crank_inertia[3][3], crank_com[3], acc_crank[3], crank_force[3], crank_moment[3];
-    double crank_B[3], tip_lever[3];
-    principal_inertia_B(model->crank_inertia_kgm2, axes, crank_inertia);
+    double crank_com[3], acc_crank[3], crank_force[3], crank_moment[3], crank_B[3], tip_lever[3];
     v3_scale(model->crank_com_along_m, geom->e1, crank_com);
     v3_cross(motion.alpha_crank, crank_com, tangential);
     v3_centripetal(motion.omega_crank, crank_com, centripetal);
     for (int k = 0; k < 3; ++k) {
         acc_crank[k] = tangential[k] + centripetal[k];
     }
-    body_wrench(model, model->crank_mass_kg, crank_inertia, acc_crank, motion.omega_crank,
-                motion.alpha_crank, crank_force, crank_moment);
+    principal_inertia_apply(model->crank_inertia_kgm2, axes, motion.omega_crank, inertia_omega);
+    principal_inertia_apply(model->crank_inertia_kgm2, axes, motion.alpha_crank, inertia_alpha);
+    body_wrench(model, model->crank_mass_kg, acc_crank, motion.omega_crank, inertia_omega,
+                inertia_alpha, crank_force, crank_moment);
     v3_cross(crank_com, crank_force, lever);
     v3_scale(model->crank_length_m, geom->e1, crank_B);
     v3_cross(crank_B, rod_force, tip_lever);
@@ -124,11 +135,12 @@ static void leg_rnea(const rss6_model *model, const rss6_leg_frame *geom, const 
     tau[0] = v3_dot(geom->axis, crank_moment) + model->rotor_inertia_reflected_kgm2 * thetadd[0];
 }
 
-/* RNEA with the legs' joint frames at q already in legs. */
-static void rnea(const rss6_model *model, const rss6_leg_frame legs[RSS6_N_LEGS],
-                 const double q[24], const double qd[24], const double qdd[24], double tau[24])
+/* RNEA with the platform's R_BP and E and the legs' joint frames at q already evaluated. */
+static void rnea(const rss6_model *model, const double R_BP[3][3], const double E[3][3],
+                 const rss6_leg_frame legs[RSS6_N_LEGS], const double qd[24],
+                 const double qdd[24], double tau[24])
 {
-    platform_rnea(model, q, qd, qdd, tau);
+    platform_rnea(model, R_BP, E, qd, qdd, tau);
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
         const int row = RSS6_Q_LEG(leg, 0);
         leg_rnea(model, &legs[leg], &qd[row], &qdd[row], &tau[row]);
@@ -145,11 +157,13 @@ rss6_status rss6_rnea(const rss6_model *model, rss6_data *data, const double q[2
     if (status != RSS6_OK) {
         return status;
     }
+    double R_BP[3][3], E[3][3];
+    rss6i_pose_matrices(q, R_BP, E);
     rss6_leg_frame legs[RSS6_N_LEGS];
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
         rss6i_leg_eval(model, leg, &q[RSS6_Q_LEG(leg, 0)], &legs[leg]);
     }
-    rnea(model, legs, q, qd, qdd, data->tau_id);
+    rnea(model, R_BP, E, legs, qd, qdd, data->tau_id);
     for (int i = 0; i < RSS6_N_Q; ++i) {
         tau_out[i] = data->tau_id[i];
     }
@@ -166,16 +180,16 @@ void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const
         }
         data->qdd[i] = sum;
     }
-    rnea(model, data->legs, data->q, data->qd, data->qdd, data->tau_id);
-    double projected[6]; /* G^T tau_ID */
+    rnea(model, data->R_BP, data->E, data->legs, data->qd, data->qdd, data->tau_id);
+    double projected[6]; /* G^T tau_ID; G's first six rows are the identity */
     for (int j = 0; j < RSS6_N_POSE; ++j) {
-        double sum = 0.0;
-        for (int i = 0; i < RSS6_N_Q; ++i) {
+        double sum = data->tau_id[j];
+        for (int i = RSS6_N_POSE; i < RSS6_N_Q; ++i) {
             sum += data->G[i][j] * data->tau_id[i];
         }
         projected[j] = sum;
     }
-    rss6i_lu6_solve_t(data->Gu_lu, data->Gu_pivot, projected, u_out);
+    m6_apply_t(data->Gu_inv, projected, u_out); /* u = G_u^-T G^T tau_ID */
 }
 
 rss6_status rss6_expected_torques(const rss6_model *model, rss6_data *data, const double y[6],

@@ -40,14 +40,14 @@ rss6_status rss6_force_monitor(const rss6_model *model, rss6_data *data, const d
                                && rss6i_all_finite(y_guess, 6))) {
         status = RSS6_ERR_NONFINITE_INPUT;
     }
-    /* FK leaves q, G_u (factorised) and cond of the converged pose in data. */
+    /* FK leaves q, G, G_u^-1 and cond of the converged pose in data. */
     if (status == RSS6_OK) {
         status = rss6i_forward_kinematics(model, data, q_a, y_guess, out->pose);
     }
     if (status != RSS6_OK) {
         return status;
     }
-    rss6i_lu6_solve(data->Gu_lu, data->Gu_pivot, qd_a, out->pose_rate);
+    m6_apply(data->Gu_inv, qd_a, out->pose_rate);
     rss6i_rates(model, data, out->pose_rate);
     rss6i_torques_from_jacobian(model, data, ydd, out->u);
     wrench_from_torques(data, tau_actual, out->u, out->wrench);

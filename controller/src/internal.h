@@ -54,6 +54,22 @@ static inline void v3_centripetal(const double omega[3], const double r[3], doub
     v3_cross(omega, t, out);
 }
 
+/* out = M x and out = M^T x for 6x6 M (row-major); out must not alias x. */
+static inline void m6_apply(const double m[6][6], const double x[6], double out[6])
+{
+    for (int i = 0; i < 6; ++i) {
+        out[i] = m[i][0] * x[0] + m[i][1] * x[1] + m[i][2] * x[2] + m[i][3] * x[3]
+                 + m[i][4] * x[4] + m[i][5] * x[5];
+    }
+}
+static inline void m6_apply_t(const double m[6][6], const double x[6], double out[6])
+{
+    for (int j = 0; j < 6; ++j) {
+        out[j] = m[0][j] * x[0] + m[1][j] * x[1] + m[2][j] * x[2] + m[3][j] * x[3]
+                 + m[4][j] * x[4] + m[5][j] * x[5];
+    }
+}
+
 /* Angular velocities and accelerations of a leg's bodies and its crank tip acceleration. */
 typedef struct rss6i_leg_motion {
     double omega_crank[3], alpha_crank[3];  /* crank (and tip) */
@@ -75,23 +91,20 @@ rss6_status rss6i_enter(const rss6_model *model, rss6_data *data, const double *
 void rss6i_set_failure(rss6_data *data, int leg, int joint);
 
 /* Platform orientation R_BP = Rz Ry Rx and the ZYX rate matrix E (omega_B = E rpy_dot). */
-void rss6i_pose_rotation(const double y[6], double R_BP[3][3]);
-void rss6i_rate_matrix(const double y[6], double E[3][3]);
+void rss6i_pose_matrices(const double y[6], double R_BP[3][3], double E[3][3]);
 /* dE/dt rpy_dot for rpy_dot = yd[3:6] (the part of the angular acceleration not from rpy_ddot). */
-void rss6i_rate_matrix_dot_times_rate(const double y[6], const double yd[6], double out[3]);
+void rss6i_rate_matrix_dot_times_rate(const double E[3][3], const double yd[6], double out[3]);
 
-/* 6x6 linear algebra (row-major, dense). LU with partial pivoting: 0 on success, -1 if a
- * pivot is exactly zero. */
-int rss6i_lu6(double a[6][6], int pivot[6]);
-void rss6i_lu6_solve(const double lu[6][6], const int pivot[6], const double b[6], double x[6]);
-/* Solve A^T x = b from the LU factors of A. */
-void rss6i_lu6_solve_t(const double lu[6][6], const int pivot[6], const double b[6], double x[6]);
+/* 6x6 inverse by Gauss-Jordan elimination with partial pivoting (row-major, dense): 0 on
+ * success, -1 if a pivot is exactly zero (inverse then undefined). */
+int rss6i_inverse6(const double a[6][6], double inverse[6][6]);
 /* 2-norm condition number by one-sided Jacobi SVD; +Inf if a singular value is zero. */
 double rss6i_cond6(const double a[6][6]);
 
-/* Fill data->q (no joint-limit check), data->pose; UNREACHABLE names the leg and joint. */
+/* Fill data->pose, R_BP, E, anchors_B, q and legs (no joint-limit check); UNREACHABLE names
+ * the leg and joint. */
 rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double y[6]);
-/* G from data->q and data->legs (set by rss6i_pose_ik); factorise G_u. */
+/* G from data->legs, E and anchors_B (set by rss6i_pose_ik); G_u^-1 into data->Gu_inv. */
 rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data);
 /* qd = G yd and g = dG/dt yd at the pose of the last rss6i_jacobian. */
 void rss6i_rates(const rss6_model *model, rss6_data *data, const double yd[6]);

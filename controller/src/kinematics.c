@@ -51,6 +51,7 @@ void rss6i_leg_eval(const rss6_model *model, int leg, const double theta[3], rss
     out->s12 = sin(theta[0] + theta[1]);
     out->c12 = cos(theta[0] + theta[1]);
     out->s2 = sin(theta[1]);
+    out->c2 = cos(theta[1]);
     out->s3 = sin(theta[2]);
     out->c3 = cos(theta[2]);
     leg_frame_from_trig(model, leg, out);
@@ -79,20 +80,26 @@ void rss6i_leg_motion_eval(const rss6_model *model, const rss6_leg_frame *geom,
     }
 }
 
-/* Joint rates of one leg for a rod-end velocity v_B: solves J thetad = v_B with
- * J = [l1 n1 + l2 c3 n3, l2 c3 n3, l2 (c3 y_m - s3 u)], det J = l1 l2^2 c3^2 sin(theta2). */
-static void leg_solve(const rss6_model *model, int leg, const rss6_leg_frame *geom,
-                      const double v_B[3], double thetad[3])
+/* K = J^-1 M^T, the joint rates of one leg per unit rod-end velocity (B components):
+ * thetad = K v_B solves J thetad = M^T v_B with
+ * J = [l1 n1 + l2 c3 n3, l2 c3 n3, l2 (c3 y_m - s3 u)], det J = l1 l2^2 c3^2 sin(theta2)
+ * (nonzero: the caller checks s2 and c3). */
+static void leg_rate_matrix(const rss6_model *model, int leg, const rss6_leg_frame *geom,
+                            double K[3][3])
 {
-    double v_M[3];
-    m3_apply_t(model->motor_frames_B[leg], v_B, v_M);
     double l1 = model->crank_length_m, l2 = model->rod_length_m, L = l2 * geom->c3;
-    thetad[2] = v_M[1] / L;
-    double rx = v_M[0] + l2 * geom->s3 * geom->c12 * thetad[2];
-    double rz = v_M[2] + l2 * geom->s3 * geom->s12 * thetad[2];
-    thetad[0] = (geom->c12 * rx + geom->s12 * rz) / (l1 * geom->s2);
-    thetad[1] = (-(l1 * geom->c1 + L * geom->c12) * rx + (-l1 * geom->s1 - L * geom->s12) * rz)
-                / (l1 * L * geom->s2);
+    double inverse_L = 1.0 / L, inverse_l1_s2 = 1.0 / (l1 * geom->s2);
+    double tilt_x = l2 * geom->s3 * geom->c12, tilt_z = l2 * geom->s3 * geom->s12;
+    double elbow_x = -(l1 * geom->c1 + L * geom->c12) * inverse_L;
+    double elbow_z = -(l1 * geom->s1 + L * geom->s12) * inverse_L;
+    for (int j = 0; j < 3; ++j) {
+        const double *v_M = model->motor_frames_B[leg][j]; /* M^T e_j */
+        double tilt_rate = v_M[1] * inverse_L;
+        double rx = v_M[0] + tilt_x * tilt_rate, rz = v_M[2] + tilt_z * tilt_rate;
+        K[0][j] = (geom->c12 * rx + geom->s12 * rz) * inverse_l1_s2;
+        K[1][j] = (elbow_x * rx + elbow_z * rz) * inverse_l1_s2;
+        K[2][j] = tilt_rate;
+    }
 }
 
 /* Closed form (paper, appendix A): theta3 from the out-of-plane component, then the planar
@@ -127,6 +134,7 @@ static rss6_status leg_ik(const rss6_model *model, rss6_data *data, int leg, con
     frame->c12 = frame->c1 * c2 - frame->s1 * s2;
     frame->s12 = frame->s1 * c2 + frame->c1 * s2;
     frame->s2 = s2;
+    frame->c2 = c2;
     frame->s3 = s3;
     frame->c3 = c3;
     leg_frame_from_trig(model, leg, frame);
@@ -135,20 +143,19 @@ static rss6_status leg_ik(const rss6_model *model, rss6_data *data, int leg, con
 
 rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double y[6])
 {
-    double R[3][3];
-    rss6i_pose_rotation(y, R);
+    rss6i_pose_matrices(y, data->R_BP, data->E);
     data->Gu_valid = 0;
     for (int i = 0; i < RSS6_N_POSE; ++i) {
         data->pose[i] = y[i];
         data->q[i] = y[i];
     }
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        double anchor_B[3];
-        m3_apply(R, model->platform_anchors_P[leg], anchor_B);
+        double end_B[3];
+        m3_apply(data->R_BP, model->platform_anchors_P[leg], data->anchors_B[leg]);
         for (int k = 0; k < 3; ++k) {
-            anchor_B[k] += y[k];
+            end_B[k] = data->anchors_B[leg][k] + y[k];
         }
-        rss6_status status = leg_ik(model, data, leg, anchor_B, &data->q[RSS6_Q_LEG(leg, 0)],
+        rss6_status status = leg_ik(model, data, leg, end_B, &data->q[RSS6_Q_LEG(leg, 0)],
                                     &data->legs[leg]);
         if (status != RSS6_OK) {
             return status;
@@ -165,8 +172,7 @@ static int outside(double value, const double limits[2])
 /* Joint limits and platform-joint cone at data->q; names the first violation. */
 static rss6_status check_limits(const rss6_model *model, rss6_data *data)
 {
-    double R[3][3];
-    rss6i_pose_rotation(data->pose, R);
+    const double (*R)[3] = data->R_BP;
     double normal_B[3] = {R[0][2], R[1][2], R[2][2]};
     double cos_cone = cos(model->platform_joint_cone_rad);
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
@@ -191,14 +197,12 @@ static rss6_status check_limits(const rss6_model *model, rss6_data *data)
 
 rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data)
 {
-    double R[3][3], E[3][3];
-    rss6i_pose_rotation(data->pose, R);
-    rss6i_rate_matrix(data->pose, E);
     for (int i = 0; i < RSS6_N_POSE; ++i) {
         for (int j = 0; j < RSS6_N_POSE; ++j) {
             data->G[i][j] = i == j ? 1.0 : 0.0;
         }
     }
+    double Gu[6][6];
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
         const int row = RSS6_Q_LEG(leg, 0);
         const rss6_leg_frame *geom = &data->legs[leg];
@@ -207,56 +211,48 @@ rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data)
                                                                           : RSS6_JOINT_TILT);
             return RSS6_ERR_SINGULAR;
         }
-        double anchor_B[3];
-        m3_apply(R, model->platform_anchors_P[leg], anchor_B);
-        /* Rod-end velocity per unit yd_j: e_j for translations, E_k x (R a) for rotations. */
-        for (int j = 0; j < RSS6_N_POSE; ++j) {
-            double column[3] = {0.0, 0.0, 0.0}, thetad[3];
-            if (j < 3) {
-                column[j] = 1.0;
-            } else {
-                double axis[3] = {E[0][j - 3], E[1][j - 3], E[2][j - 3]};
-                v3_cross(axis, anchor_B, column);
-            }
-            leg_solve(model, leg, geom, column, thetad);
+        /* Rod-end velocity per unit yd_j: e_j for translations, E_m x (R a) for rotations. */
+        double K[3][3];
+        leg_rate_matrix(model, leg, geom, K);
+        for (int m = 0; m < 3; ++m) {
+            double axis[3] = {data->E[0][m], data->E[1][m], data->E[2][m]}, column[3];
+            v3_cross(axis, data->anchors_B[leg], column);
             for (int k = 0; k < 3; ++k) {
-                data->G[row + k][j] = thetad[k];
+                data->G[row + k][m] = K[k][m];
+                data->G[row + k][3 + m] = v3_dot(K[k], column);
             }
         }
-    }
-    for (int i = 0; i < RSS6_N_POSE; ++i) {
         for (int j = 0; j < RSS6_N_POSE; ++j) {
-            data->Gu_lu[i][j] = data->G[RSS6_Q_LEG(i, 0)][j];
+            Gu[leg][j] = data->G[row][j];
         }
     }
-    data->Gu_valid = rss6i_lu6(data->Gu_lu, data->Gu_pivot) == 0;
+    data->Gu_valid = rss6i_inverse6(Gu, data->Gu_inv) == 0;
     return RSS6_OK;
 }
 
 void rss6i_rates(const rss6_model *model, rss6_data *data, const double yd[6])
 {
-    double R[3][3], E[3][3], omega_B[3], omega_dot_B[3], zero[3] = {0.0, 0.0, 0.0};
-    rss6i_pose_rotation(data->pose, R);
-    rss6i_rate_matrix(data->pose, E);
-    m3_apply(E, &yd[3], omega_B);
-    rss6i_rate_matrix_dot_times_rate(data->pose, yd, omega_dot_B);
+    double omega_B[3], omega_dot_B[3], zero[3] = {0.0, 0.0, 0.0};
+    m3_apply(data->E, &yd[3], omega_B);
+    rss6i_rate_matrix_dot_times_rate(data->E, yd, omega_dot_B);
+    for (int i = 0; i < RSS6_N_Q; ++i) { /* qd = G yd */
+        double sum = 0.0;
+        for (int j = 0; j < RSS6_N_POSE; ++j) {
+            sum += data->G[i][j] * yd[j];
+        }
+        data->qd[i] = sum;
+    }
     for (int i = 0; i < RSS6_N_POSE; ++i) {
-        data->qd[i] = yd[i];
         data->g[i] = 0.0;
     }
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
         const int row = RSS6_Q_LEG(leg, 0);
         const rss6_leg_frame *geom = &data->legs[leg];
-        double anchor_B[3], v_end[3], acc_platform[3], residual[3];
-        double rod_B[3], tangential[3], centripetal[3];
-        m3_apply(R, model->platform_anchors_P[leg], anchor_B);
-        v3_cross(omega_B, anchor_B, v_end);
-        for (int k = 0; k < 3; ++k) {
-            v_end[k] += yd[k];
-        }
-        leg_solve(model, leg, geom, v_end, &data->qd[row]);
-        /* g = J^{-1} (rod-end acceleration of the platform at ydd = 0
-         *              - rod-end acceleration of the chain at thetadd = 0). */
+        const double *anchor_B = data->anchors_B[leg];
+        double acc_platform[3], residual[3], rod_B[3], tangential[3], centripetal[3];
+        /* g = J^{-1} M^T (rod-end acceleration of the platform at ydd = 0
+         *                 - rod-end acceleration of the chain at thetadd = 0), with
+         * J^{-1} M^T the leg's translation columns of G. */
         v3_cross(omega_dot_B, anchor_B, tangential);
         v3_centripetal(omega_B, anchor_B, centripetal);
         for (int k = 0; k < 3; ++k) {
@@ -270,7 +266,9 @@ void rss6i_rates(const rss6_model *model, rss6_data *data, const double yd[6])
         for (int k = 0; k < 3; ++k) {
             residual[k] = acc_platform[k] - (motion.acc_tip[k] + tangential[k] + centripetal[k]);
         }
-        leg_solve(model, leg, geom, residual, &data->g[row]);
+        for (int k = 0; k < 3; ++k) {
+            data->g[row + k] = v3_dot(data->G[row + k], residual);
+        }
     }
 }
 
@@ -284,17 +282,15 @@ rss6_status rss6i_gu_condition(const rss6_model *model, rss6_data *data)
         }
     }
     if (data->condition_bound_ok && data->Gu_valid) {
-        /* cond_2(A) <= |A|_F |A^-1|_F; A^-1 = S^-1 G_u^-1 from the LU factors of G_u. The
-         * bound is about 3 cond_2 in the workspace, so it decides most poses without the
-         * SVD; above the limit the exact condition decides. */
+        /* cond_2(A) <= |A|_F |A^-1|_F; A^-1 = S^-1 G_u^-1. The bound is about 3 cond_2 in the
+         * workspace, so it decides most poses without the SVD; above the limit the exact
+         * condition decides. */
         double norm2 = 0.0, inverse_norm2 = 0.0;
         for (int i = 0; i < RSS6_N_POSE; ++i) {
-            double e[6] = {0.0}, x[6];
-            e[i] = 1.0;
-            rss6i_lu6_solve(data->Gu_lu, data->Gu_pivot, e, x);
+            double row_scale = i < 3 ? 1.0 : model->characteristic_length_m;
             for (int j = 0; j < RSS6_N_POSE; ++j) {
-                double row_scale = j < 3 ? 1.0 : model->characteristic_length_m;
-                inverse_norm2 += x[j] * x[j] * row_scale * row_scale;
+                double x = data->Gu_inv[i][j] * row_scale;
+                inverse_norm2 += x * x;
                 norm2 += scaled[i][j] * scaled[i][j];
             }
         }
@@ -428,7 +424,7 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
         if (status != RSS6_OK) {
             return status;
         }
-        rss6i_lu6_solve(data->Gu_lu, data->Gu_pivot, residual, step);
+        m6_apply(data->Gu_inv, residual, step);
         for (int i = 0; i < RSS6_N_POSE; ++i) {
             y_last[i] = y[i];
             y[i] += step[i];

@@ -1,92 +1,65 @@
-/* rss6 controller core: small dense linear algebra (6x6 LU, Jacobi SVD condition) and the
+/* rss6 controller core: small dense linear algebra (6x6 inverse, Jacobi SVD condition) and the
  * platform's rotation and rate matrices. No allocation. */
 #include <math.h>
 #include "internal.h"
 
-int rss6i_lu6(double a[6][6], int pivot[6])
+int rss6i_inverse6(const double a[6][6], double inverse[6][6])
 {
+    /* In-place Gauss-Jordan with row interchanges: the eliminations turn P A into I and, in
+     * the same storage, I into (P A)^-1 = A^-1 P^T; the interchanges, undone as column swaps
+     * in reverse order, then give A^-1. */
+    double (*m)[6] = inverse;
+    int swapped_with[6];
+    for (int i = 0; i < 6; ++i) {
+        for (int j = 0; j < 6; ++j) {
+            m[i][j] = a[i][j];
+        }
+    }
     for (int k = 0; k < 6; ++k) {
         int best = k;
         for (int i = k + 1; i < 6; ++i) {
-            if (fabs(a[i][k]) > fabs(a[best][k])) {
+            if (fabs(m[i][k]) > fabs(m[best][k])) {
                 best = i;
             }
         }
-        pivot[k] = best;
-        if (a[best][k] == 0.0) {
+        if (m[best][k] == 0.0) {
             return -1;
         }
+        swapped_with[k] = best;
         if (best != k) {
             for (int j = 0; j < 6; ++j) {
-                double t = a[k][j];
-                a[k][j] = a[best][j];
-                a[best][j] = t;
+                double t = m[k][j];
+                m[k][j] = m[best][j];
+                m[best][j] = t;
             }
         }
-        for (int i = k + 1; i < 6; ++i) {
-            double factor = a[i][k] / a[k][k];
-            a[i][k] = factor;
-            for (int j = k + 1; j < 6; ++j) {
-                a[i][j] -= factor * a[k][j];
+        double pivot_inverse = 1.0 / m[k][k], pivot_row[6];
+        m[k][k] = 1.0;
+        for (int j = 0; j < 6; ++j) {
+            pivot_row[j] = m[k][j] * pivot_inverse;
+            m[k][j] = pivot_row[j];
+        }
+        for (int i = 0; i < 6; ++i) {
+            if (i == k) {
+                continue;
+            }
+            double factor = m[i][k];
+            m[i][k] = 0.0;
+            for (int j = 0; j < 6; ++j) {
+                m[i][j] -= factor * pivot_row[j];
+            }
+        }
+    }
+    for (int k = 5; k >= 0; --k) {
+        if (swapped_with[k] != k) {
+            for (int i = 0; i < 6; ++i) {
+                double t = m[i][k];
+                m[i][k] = m[i][swapped_with[k]];
+                m[i][swapped_with[k]] = t;
             }
         }
     }
     return 0;
-}
-
-void rss6i_lu6_solve(const double lu[6][6], const int pivot[6], const double b[6], double x[6])
-{
-    double z[6];
-    for (int i = 0; i < 6; ++i) {
-        z[i] = b[i];
-    }
-    for (int k = 0; k < 6; ++k) { /* apply the row swaps in order */
-        double t = z[k];
-        z[k] = z[pivot[k]];
-        z[pivot[k]] = t;
-    }
-    for (int i = 0; i < 6; ++i) { /* L z = P b, unit diagonal */
-        for (int j = 0; j < i; ++j) {
-            z[i] -= lu[i][j] * z[j];
-        }
-    }
-    for (int i = 5; i >= 0; --i) { /* U x = z */
-        for (int j = i + 1; j < 6; ++j) {
-            z[i] -= lu[i][j] * z[j];
-        }
-        z[i] /= lu[i][i];
-    }
-    for (int i = 0; i < 6; ++i) {
-        x[i] = z[i];
-    }
-}
-
-void rss6i_lu6_solve_t(const double lu[6][6], const int pivot[6], const double b[6], double x[6])
-{
-    /* P A = L U, so A^T = U^T L^T P: solve U^T w = b, L^T v = w, x = P^T v. */
-    double z[6];
-    for (int i = 0; i < 6; ++i) {
-        z[i] = b[i];
-    }
-    for (int i = 0; i < 6; ++i) {
-        for (int j = 0; j < i; ++j) {
-            z[i] -= lu[j][i] * z[j];
-        }
-        z[i] /= lu[i][i];
-    }
-    for (int i = 5; i >= 0; --i) {
-        for (int j = i + 1; j < 6; ++j) {
-            z[i] -= lu[j][i] * z[j];
-        }
-    }
-    for (int k = 5; k >= 0; --k) { /* undo the row swaps in reverse order */
-        double t = z[k];
-        z[k] = z[pivot[k]];
-        z[pivot[k]] = t;
-    }
-    for (int i = 0; i < 6; ++i) {
-        x[i] = z[i];
-    }
 }
 
 double rss6i_cond6(const double a[6][6])
@@ -149,32 +122,24 @@ double rss6i_cond6(const double a[6][6])
     return smallest > 0.0 ? sqrt(largest / smallest) : HUGE_VAL;
 }
 
-void rss6i_pose_rotation(const double y[6], double R[3][3])
+void rss6i_pose_matrices(const double y[6], double R_BP[3][3], double E[3][3])
 {
     double cr = cos(y[3]), sr = sin(y[3]);
     double cp = cos(y[4]), sp = sin(y[4]);
     double cy = cos(y[5]), sy = sin(y[5]);
-    R[0][0] = cy * cp; R[0][1] = cy * sp * sr - sy * cr; R[0][2] = cy * sp * cr + sy * sr;
-    R[1][0] = sy * cp; R[1][1] = sy * sp * sr + cy * cr; R[1][2] = sy * sp * cr - cy * sr;
-    R[2][0] = -sp;     R[2][1] = cp * sr;                R[2][2] = cp * cr;
-}
-
-void rss6i_rate_matrix(const double y[6], double E[3][3])
-{
-    /* Columns: roll axis Rz Ry e_x, pitch axis Rz e_y, yaw axis e_z. */
-    double cp = cos(y[4]), sp = sin(y[4]);
-    double cy = cos(y[5]), sy = sin(y[5]);
+    R_BP[0][0] = cy * cp; R_BP[0][1] = cy * sp * sr - sy * cr; R_BP[0][2] = cy * sp * cr + sy * sr;
+    R_BP[1][0] = sy * cp; R_BP[1][1] = sy * sp * sr + cy * cr; R_BP[1][2] = sy * sp * cr - cy * sr;
+    R_BP[2][0] = -sp;     R_BP[2][1] = cp * sr;                R_BP[2][2] = cp * cr;
+    /* E's columns: roll axis Rz Ry e_x, pitch axis Rz e_y, yaw axis e_z. */
     E[0][0] = cy * cp; E[0][1] = -sy; E[0][2] = 0.0;
     E[1][0] = sy * cp; E[1][1] = cy;  E[1][2] = 0.0;
     E[2][0] = -sp;     E[2][1] = 0.0; E[2][2] = 1.0;
 }
 
-void rss6i_rate_matrix_dot_times_rate(const double y[6], const double yd[6], double out[3])
+void rss6i_rate_matrix_dot_times_rate(const double E[3][3], const double yd[6], double out[3])
 {
     /* d/dt(roll axis) = (yaw_dot e_z + pitch_dot pitch_axis) x roll axis,
      * d/dt(pitch axis) = yaw_dot e_z x pitch_axis. */
-    double E[3][3];
-    rss6i_rate_matrix(y, E);
     double roll_axis[3] = {E[0][0], E[1][0], E[2][0]};
     double pitch_axis[3] = {E[0][1], E[1][1], E[2][1]};
     double frame_rate[3] = {yd[4] * pitch_axis[0], yd[4] * pitch_axis[1],

@@ -22,7 +22,7 @@ rss6_status rss6_ik(const rss6_model *model, rss6_data *data, const double y[6],
 /* G = dgamma/dy (24x6, row-major) and g = dG/dt yd (24), analytic. Either output may be
  * NULL; yd may be NULL (taken as zero, so g = 0). Joint limits are not checked here; a leg
  * whose 3x3 Jacobian is singular gives RSS6_ERR_SINGULAR. Leaves q, qd (= G yd), G, g and
- * the G_u factors in data. */
+ * G_u^-1 in data. */
 rss6_status rss6_loop_jacobian(const rss6_model *model, rss6_data *data, const double y[6],
                                const double yd[6], double G_out[144], double g_out[24]);
 
@@ -36,7 +36,7 @@ rss6_status rss6_check_pose(const rss6_model *model, rss6_data *data, const doub
  * y <- y + G_u^{-1} (q_a - theta1(y)) from y_guess, to 1e-12 rad; a step that leaves the
  * reachable set is halved (up to 30 times) before RSS6_ERR_UNREACHABLE. Joint limits are not
  * checked (measured states are what they are); singular G_u on the way gives
- * RSS6_ERR_SINGULAR, too many steps RSS6_ERR_NO_CONVERGENCE. Leaves the pose, q, G_u factors
+ * RSS6_ERR_SINGULAR, too many steps RSS6_ERR_NO_CONVERGENCE. Leaves the pose, q, G, G_u^-1
  * and the condition in data. */
 rss6_status rss6_forward_kinematics(const rss6_model *model, rss6_data *data,
                                     const double q_a[6], const double y_guess[6],

@@ -65,13 +65,18 @@ typedef struct rss6_leg_frame {
     double n3[3];     /* u x y_m: the tilt axis */
     double d[3];      /* rod direction, crank tip to platform */
     double tip_B[3];  /* crank tip c in B */
-    double s1, c1, s12, c12, s2, s3, c3; /* sin/cos of theta1, theta1 + theta2, theta2, theta3 */
+    double s1, c1, s12, c12, s2, c2, s3, c3; /* sin/cos of theta1, theta1 + theta2, theta2,
+                                              * theta3 */
 } rss6_leg_frame;
 
 /* Workspace and results of the last evaluation. Fields are private to the core: read results
  * through the functions' outputs and rss6_data_failure(). */
 typedef struct rss6_data {
     double pose[RSS6_N_POSE];               /* last evaluated pose y */
+    double R_BP[3][3];                      /* platform rotation at pose[] */
+    double E[3][3];                         /* rate matrix at pose[]: omega_B = E rpy_dot */
+    double anchors_B[RSS6_N_LEGS][3];       /* R_BP a_i: platform anchors about the platform
+                                             * origin, B components, at pose[] */
     double q[RSS6_N_Q];                     /* gamma(y) */
     rss6_leg_frame legs[RSS6_N_LEGS];       /* joint frames at q */
     double qd[RSS6_N_Q];
@@ -79,9 +84,8 @@ typedef struct rss6_data {
     double G[RSS6_N_Q][RSS6_N_POSE];        /* dgamma/dy */
     double g[RSS6_N_Q];                     /* dG/dt * yd */
     double tau_id[RSS6_N_Q];                /* RNEA result */
-    double Gu_lu[RSS6_N_POSE][RSS6_N_POSE]; /* LU factors of G_u (partial pivoting) */
-    int Gu_pivot[RSS6_N_POSE];
-    int Gu_valid;                           /* 1 when Gu_lu belongs to pose[] */
+    double Gu_inv[RSS6_N_POSE][RSS6_N_POSE]; /* G_u^-1 (Gauss-Jordan, partial pivoting) */
+    int Gu_valid;                           /* 1 when Gu_inv belongs to pose[] */
     double cond;                            /* scaled G_u 2-norm condition at pose[] */
     int fail_leg;                           /* 0-based leg of the last failure, -1: none */
     int fail_joint;                         /* RSS6_JOINT_* of the last failure, -1: none */
