@@ -342,6 +342,7 @@ rss6_status rss6_cascade_reset(const rss6_cascade_config *config, rss6_cascade *
     rss6_data_init(&cascade->data);
     cascade->data.condition_bound_ok = 1; /* feasibility needs cond <= limit, not its value */
     cascade->data.model_checked = 1; /* config->model passed rss6_model_check in configure */
+    cascade->data.fk_chord_steps_ok = 1; /* the FK warm-starts from last period's pose */
     rss6_monitor_reset(&cascade->monitor);
     rss6_impedance_reset(&cascade->impedance);
     const double *start = config->trajectory.start_pose;

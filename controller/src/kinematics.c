@@ -1,12 +1,14 @@
 /* rss6 controller core: closed-form IK, loop Jacobian G and g, pose checks, forward
  * kinematics. Geometry per docs/conventions.md, section Legs. */
 #include <math.h>
+#include <string.h>
 #include "internal.h"
 #include "rss6/kinematics.h"
 
 #define FK_MAX_ITERATIONS 50
 #define FK_TOLERANCE_RAD 1e-12
 #define FK_MAX_HALVINGS 30
+#define FK_CHORD_CONTRACTION 0.1
 #define LEG_SINGULAR_EPS 1e-9
 
 static double wrap_angle(double angle)
@@ -102,11 +104,12 @@ static void leg_rate_matrix(const rss6_model *model, int leg, const rss6_leg_fra
     }
 }
 
-/* Closed form (paper, appendix A): theta3 from the out-of-plane component, then the planar
- * 2R problem in the crank plane with branch elbow = sign(sin theta2). The frame's sines and
- * cosines follow algebraically (theta1 = atan2(v_z, v_x) - atan2(L s2, l1 + L c2)). */
-static rss6_status leg_ik(const rss6_model *model, rss6_data *data, int leg, const double p_B[3],
-                          double theta[3], rss6_leg_frame *frame)
+/* Closed form (paper, appendix A), first stage: theta3 from the out-of-plane component, then
+ * the planar 2R problem in the crank plane with branch elbow = sign(sin theta2). Leaves the
+ * sines and cosines of theta1, theta2, theta3 in frame (theta1 = atan2(v_z, v_x)
+ * - atan2(L s2, l1 + L c2), its sine and cosine algebraically): all the crank angle needs. */
+static rss6_status leg_trig(const rss6_model *model, rss6_data *data, int leg, const double p_B[3],
+                            rss6_leg_frame *frame)
 {
     double rel_B[3], v_M[3];
     v3_axpy(p_B, -1.0, model->base_points_B[leg], rel_B);
@@ -126,22 +129,34 @@ static rss6_status leg_ik(const rss6_model *model, rss6_data *data, int leg, con
     }
     double s2 = model->elbow * sqrt(1.0 - c2 * c2);
     double along = l1 + L * c2, across = L * s2; /* |(along, across)|^2 = r2 */
-    theta[0] = wrap_angle(atan2(v_M[2], v_M[0]) - atan2(across, along));
-    theta[1] = atan2(s2, c2);
-    theta[2] = asin(s3);
     frame->c1 = (v_M[0] * along + v_M[2] * across) / r2;
     frame->s1 = (v_M[2] * along - v_M[0] * across) / r2;
-    frame->c12 = frame->c1 * c2 - frame->s1 * s2;
-    frame->s12 = frame->s1 * c2 + frame->c1 * s2;
     frame->s2 = s2;
     frame->c2 = c2;
     frame->s3 = s3;
     frame->c3 = c3;
-    leg_frame_from_trig(model, leg, frame);
     return RSS6_OK;
 }
 
-rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double y[6])
+static double crank_angle(const rss6_leg_frame *frame)
+{
+    return wrap_angle(atan2(frame->s1, frame->c1));
+}
+
+/* Second stage: the angles and the frame vectors from the sines and cosines of leg_trig. */
+static void leg_complete(const rss6_model *model, int leg, double theta[3], rss6_leg_frame *frame)
+{
+    theta[0] = crank_angle(frame);
+    theta[1] = atan2(frame->s2, frame->c2);
+    theta[2] = asin(frame->s3);
+    frame->c12 = frame->c1 * frame->c2 - frame->s1 * frame->s2;
+    frame->s12 = frame->s1 * frame->c2 + frame->c1 * frame->s2;
+    leg_frame_from_trig(model, leg, frame);
+}
+
+/* IK first stage of every leg at y: data->pose, R_BP, E, anchors_B, q[0:6] and the legs'
+ * sines and cosines. */
+static rss6_status pose_trig(const rss6_model *model, rss6_data *data, const double y[6])
 {
     rss6i_pose_matrices(y, data->R_BP, data->E);
     data->Gu_valid = 0;
@@ -155,13 +170,29 @@ rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double
         for (int k = 0; k < 3; ++k) {
             end_B[k] = data->anchors_B[leg][k] + y[k];
         }
-        rss6_status status = leg_ik(model, data, leg, end_B, &data->q[RSS6_Q_LEG(leg, 0)],
-                                    &data->legs[leg]);
+        rss6_status status = leg_trig(model, data, leg, end_B, &data->legs[leg]);
         if (status != RSS6_OK) {
             return status;
         }
     }
     return RSS6_OK;
+}
+
+/* IK second stage of every leg (after pose_trig): q and the joint frames. */
+static void pose_complete(const rss6_model *model, rss6_data *data)
+{
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        leg_complete(model, leg, &data->q[RSS6_Q_LEG(leg, 0)], &data->legs[leg]);
+    }
+}
+
+rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double y[6])
+{
+    rss6_status status = pose_trig(model, data, y);
+    if (status == RSS6_OK) {
+        pose_complete(model, data);
+    }
+    return status;
 }
 
 static int outside(double value, const double limits[2])
@@ -380,7 +411,15 @@ rss6_status rss6_check_pose(const rss6_model *model, rss6_data *data, const doub
 rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
                                      const double q_a[6], const double y_guess[6], double y_out[6])
 {
-    double y[6], y_last[6], step[6];
+    /* Newton; with data->fk_chord_steps_ok the iteration matrix is kept while it contracts
+     * (chord steps): it is G_u^-1 at the last pose where an FK evaluated the Jacobian, in the
+     * cascade the previous period's measured pose, so a warm-started call usually needs no
+     * Jacobian before the converged pose. A step whose residual is not below
+     * FK_CHORD_CONTRACTION times the last one evaluates the Jacobian at its iterate (a Newton
+     * step), as does the first step without a matrix. Each residual takes only the IK's first
+     * stage (no theta2, theta3, frame vectors). Converged: |q_a - theta1(y)| <=
+     * FK_TOLERANCE_RAD, whatever the steps were. */
+    double y[6], y_last[6], step[6], largest_last = HUGE_VAL;
     for (int i = 0; i < RSS6_N_POSE; ++i) {
         y[i] = y_last[i] = y_guess[i];
         step[i] = 0.0;
@@ -388,10 +427,10 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
     data->fk_iterations = 0;
     int halvings = 0;
     for (;;) {
-        rss6_status status = rss6i_pose_ik(model, data, y);
+        rss6_status status = pose_trig(model, data, y);
         if (status == RSS6_ERR_UNREACHABLE && data->fk_iterations > 0
             && halvings < FK_MAX_HALVINGS) {
-            /* Newton overshot out of reach: back off along the same step. */
+            /* The step overshot out of reach: back off along it. */
             halvings += 1;
             for (int i = 0; i < RSS6_N_POSE; ++i) {
                 step[i] *= 0.5;
@@ -404,34 +443,51 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
         }
         double residual[6], largest = 0.0;
         for (int i = 0; i < RSS6_N_LEGS; ++i) {
-            residual[i] = wrap_angle(q_a[i] - data->q[RSS6_Q_LEG(i, 0)]);
+            residual[i] = wrap_angle(q_a[i] - crank_angle(&data->legs[i]));
             largest = fmax(largest, fabs(residual[i]));
         }
-        status = rss6i_jacobian(model, data);
-        if (status == RSS6_OK && largest <= FK_TOLERANCE_RAD) {
-            status = rss6i_gu_condition(model, data);
-            for (int i = 0; status == RSS6_OK && i < RSS6_N_POSE; ++i) {
-                y_out[i] = y[i];
+        if (largest <= FK_TOLERANCE_RAD) {
+            break;
+        }
+        if (data->fk_iterations == FK_MAX_ITERATIONS) {
+            return RSS6_ERR_NO_CONVERGENCE;
+        }
+        if (!(data->fk_chord_steps_ok && data->fk_step_matrix_valid
+              && largest <= FK_CHORD_CONTRACTION * largest_last)) {
+            pose_complete(model, data);
+            status = rss6i_jacobian(model, data);
+            if (status == RSS6_OK && !data->Gu_valid) {
+                status = RSS6_ERR_SINGULAR;
             }
-            return status;
+            if (status != RSS6_OK) {
+                return status;
+            }
+            memcpy(data->fk_step_matrix, data->Gu_inv, sizeof data->fk_step_matrix);
+            data->fk_step_matrix_valid = 1;
         }
-        if (status == RSS6_OK && !data->Gu_valid) {
-            status = RSS6_ERR_SINGULAR;
-        }
-        if (status == RSS6_OK && data->fk_iterations == FK_MAX_ITERATIONS) {
-            status = RSS6_ERR_NO_CONVERGENCE;
-        }
-        if (status != RSS6_OK) {
-            return status;
-        }
-        m6_apply(data->Gu_inv, residual, step);
+        m6_apply(data->fk_step_matrix, residual, step);
         for (int i = 0; i < RSS6_N_POSE; ++i) {
             y_last[i] = y[i];
             y[i] += step[i];
         }
+        largest_last = largest;
         data->fk_iterations += 1;
         halvings = 0;
     }
+    pose_complete(model, data);
+    rss6_status status = rss6i_jacobian(model, data);
+    if (status == RSS6_OK) {
+        status = rss6i_gu_condition(model, data);
+    }
+    if (status != RSS6_OK) {
+        return status;
+    }
+    memcpy(data->fk_step_matrix, data->Gu_inv, sizeof data->fk_step_matrix);
+    data->fk_step_matrix_valid = 1;
+    for (int i = 0; i < RSS6_N_POSE; ++i) {
+        y_out[i] = y[i];
+    }
+    return RSS6_OK;
 }
 
 rss6_status rss6_forward_kinematics(const rss6_model *model, rss6_data *data,

@@ -127,6 +127,8 @@ void rss6_data_init(rss6_data *data)
     data->Gu_valid = 0;
     data->cond = 0.0;
     data->fk_iterations = 0;
+    data->fk_step_matrix_valid = 0;
+    data->fk_chord_steps_ok = 0;
     data->condition_bound_ok = 0;
     data->model_checked = 0;
     rss6i_set_failure(data, -1, -1);

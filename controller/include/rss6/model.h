@@ -89,7 +89,15 @@ typedef struct rss6_data {
     double cond;                            /* scaled G_u 2-norm condition at pose[] */
     int fail_leg;                           /* 0-based leg of the last failure, -1: none */
     int fail_joint;                         /* RSS6_JOINT_* of the last failure, -1: none */
-    int fk_iterations;                      /* Newton steps of the last forward kinematics */
+    int fk_iterations;                      /* steps of the last forward kinematics */
+    double fk_step_matrix[RSS6_N_POSE][RSS6_N_POSE]; /* the FK's iteration matrix: G_u^-1 at
+                                             * the last pose where an FK evaluated G */
+    int fk_step_matrix_valid;               /* 0 until an FK has evaluated G */
+    int fk_chord_steps_ok;                  /* 1 (set by the cascade only): the FK keeps
+                                             * fk_step_matrix while it contracts (chord
+                                             * steps), so its result depends on the previous
+                                             * calls within the FK tolerance; 0 (the
+                                             * default): Newton, G at every step */
     int condition_bound_ok;                 /* 1: where the Frobenius bound
                                              * |A|_F |A^-1|_F >= cond is within
                                              * singularity_cond_max, it stands in for the
