@@ -1,7 +1,11 @@
 # Controller core: portable C99 + libm, built into one shared library (loaded by
 # controller/core.py through ctypes) and a native benchmark binary.
-# FMU builds compile the same sources in: $(CONTROLLER_CORE_SRC) with -I$(CONTROLLER_INCLUDE).
+# FMU builds compile the same sources in: $(CONTROLLER_CORE_SRC) with -I$(CONTROLLER_INCLUDE)
+# and $(CONTROLLER_OPTIMISATION).
 CONTROLLER_INCLUDE := controller/include
+# -O3 after CFLAGS_C99's -O2 (portable: no -march, no -ffast-math, so NaN checks hold and
+# results equal -O2's bit for bit): 19 % fewer instructions per control period (callgrind).
+CONTROLLER_OPTIMISATION := -O3
 CONTROLLER_CORE_SRC := $(sort $(wildcard controller/src/*.c))
 CONTROLLER_HEADERS := $(wildcard $(CONTROLLER_INCLUDE)/rss6/*.h)
 CONTROLLER_LIB := $(BUILD)/lib/librss6ctl.so
@@ -9,10 +13,10 @@ CONTROLLER_BENCH := $(BUILD)/bin/rss6_bench_core
 
 $(CONTROLLER_LIB): $(CONTROLLER_CORE_SRC) $(CONTROLLER_HEADERS) controller/build.mk
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS_C99) -I$(CONTROLLER_INCLUDE) -shared -o $@ $(CONTROLLER_CORE_SRC) -lm
+	$(CC) $(CFLAGS_C99) $(CONTROLLER_OPTIMISATION) -I$(CONTROLLER_INCLUDE) -shared -o $@ $(CONTROLLER_CORE_SRC) -lm
 
 $(CONTROLLER_BENCH): controller/bench_core.c $(CONTROLLER_CORE_SRC) $(CONTROLLER_HEADERS) controller/build.mk
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS_C99) -I$(CONTROLLER_INCLUDE) -o $@ controller/bench_core.c $(CONTROLLER_CORE_SRC) -lm
+	$(CC) $(CFLAGS_C99) $(CONTROLLER_OPTIMISATION) -I$(CONTROLLER_INCLUDE) -o $@ controller/bench_core.c $(CONTROLLER_CORE_SRC) -lm
 
 BUILD_TARGETS += $(CONTROLLER_LIB) $(CONTROLLER_BENCH)

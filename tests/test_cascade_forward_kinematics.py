@@ -27,7 +27,8 @@ def test_measured_pose_closes_the_measured_cranks_to_the_fk_tolerance(robot, cor
         out = controller.step(position, np.zeros(6), current)
         pose = out["pose_measured"]
         cranks = core.ik(pose, check_limits=False)[6::3]
-        assert np.abs(wrapped(position - cranks)).max() <= FK_TOLERANCE_RAD, k
+        # the FK forms q_a - theta1 from sines and cosines: a few ulp from the IK's theta1
+        assert np.abs(wrapped(position - cranks)).max() <= FK_TOLERANCE_RAD + 1e-14, k
         assert_allclose(pose, core.forward_kinematics(position, previous_pose), rtol=0,
                         atol=1e-12, err_msg=str(k))
         previous_pose, goal = pose, out["goal_position_rad"]

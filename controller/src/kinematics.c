@@ -143,6 +143,18 @@ static double crank_angle(const rss6_leg_frame *frame)
     return wrap_angle(atan2(frame->s1, frame->c1));
 }
 
+/* atan2(s, c) for angles mostly near zero (the FK's residuals): the series
+ * atan t = t - t^3/3 + t^5/5 of t = s/c for |t| <= 1e-3 (truncation t^7/7, below 2e-19 of t),
+ * atan2 otherwise. */
+static double near_zero_angle(double s, double c)
+{
+    if (c > 0.0 && fabs(s) <= 1e-3 * c) {
+        double t = s / c, t2 = t * t;
+        return t * (1.0 - t2 * (1.0 / 3.0 - t2 * (1.0 / 5.0)));
+    }
+    return atan2(s, c);
+}
+
 /* Second stage: the angles and the frame vectors from the sines and cosines of leg_trig. */
 static void leg_complete(const rss6_model *model, int leg, double theta[3], rss6_leg_frame *frame)
 {
@@ -419,10 +431,12 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
      * step), as does the first step without a matrix. Each residual takes only the IK's first
      * stage (no theta2, theta3, frame vectors). Converged: |q_a - theta1(y)| <=
      * FK_TOLERANCE_RAD, whatever the steps were. */
-    double y[6], y_last[6], step[6], largest_last = HUGE_VAL;
+    double y[6], y_last[6], step[6], largest_last = HUGE_VAL, sin_q_a[6], cos_q_a[6];
     for (int i = 0; i < RSS6_N_POSE; ++i) {
         y[i] = y_last[i] = y_guess[i];
         step[i] = 0.0;
+        sin_q_a[i] = sin(q_a[i]);
+        cos_q_a[i] = cos(q_a[i]);
     }
     data->fk_iterations = 0;
     int halvings = 0;
@@ -442,8 +456,10 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
             return status;
         }
         double residual[6], largest = 0.0;
-        for (int i = 0; i < RSS6_N_LEGS; ++i) {
-            residual[i] = wrap_angle(q_a[i] - crank_angle(&data->legs[i]));
+        for (int i = 0; i < RSS6_N_LEGS; ++i) { /* q_a - theta1, wrapped, from sin and cos */
+            const rss6_leg_frame *leg = &data->legs[i];
+            residual[i] = near_zero_angle(sin_q_a[i] * leg->c1 - cos_q_a[i] * leg->s1,
+                                          cos_q_a[i] * leg->c1 + sin_q_a[i] * leg->s1);
             largest = fmax(largest, fabs(residual[i]));
         }
         if (largest <= FK_TOLERANCE_RAD) {

@@ -13,4 +13,4 @@ $(CASCADE_FMU_GENERATED)/modelDescription.xml $(CASCADE_FMU_GENERATED)/cascade_f
 $(FMU_BUILD)/CascadeController/binaries/linux64/CascadeController.so: \
         $(CASCADE_FMU_GENERATED)/cascade_fmu_generated.h $(CONTROLLER_HEADERS)
 
-$(eval $(call c_fmu,CascadeController,$(CASCADE_FMU_GENERATED),$(CASCADE_FMU_SOURCES),-I$(CONTROLLER_INCLUDE)))
+$(eval $(call c_fmu,CascadeController,$(CASCADE_FMU_GENERATED),$(CASCADE_FMU_SOURCES),-I$(CONTROLLER_INCLUDE) $(CONTROLLER_OPTIMISATION)))
