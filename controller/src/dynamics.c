@@ -18,19 +18,6 @@ static void body_wrench(const rss6_model *model, double mass, const double acc_c
     }
 }
 
-/* out = (sum_k I_k e_k e_k^T) v for an orthonormal triad e_k (B components). */
-static void principal_inertia_apply(const double moments[3], const double *axes[3],
-                                    const double v[3], double out[3])
-{
-    double along[3];
-    for (int k = 0; k < 3; ++k) {
-        along[k] = moments[k] * v3_dot(axes[k], v);
-    }
-    for (int i = 0; i < 3; ++i) {
-        out[i] = along[0] * axes[0][i] + along[1] * axes[1][i] + along[2] * axes[2][i];
-    }
-}
-
 /* out = (I_t 1 + (I_a - I_t) d d^T) v: a body symmetric about the unit axis d. */
 static void axial_inertia_apply(double axial, double transverse, const double d[3],
                                 const double v[3], double out[3])
@@ -113,26 +100,21 @@ static void leg_rnea(const rss6_model *model, const rss6_leg_frame *geom, const 
     tau[2] = v3_dot(geom->n3, tip_moment);
     tau[1] = v3_dot(geom->axis, tip_moment);
 
-    /* crank: principal axes [e1, y_m, n1], COM along e1 */
-    const double *axes[3] = {geom->e1, geom->y_m, geom->n1};
-    double crank_com[3], acc_crank[3], crank_force[3], crank_moment[3], crank_B[3], tip_lever[3];
-    v3_scale(model->crank_com_along_m, geom->e1, crank_com);
-    v3_cross(motion.alpha_crank, crank_com, tangential);
-    v3_centripetal(motion.omega_crank, crank_com, centripetal);
-    for (int k = 0; k < 3; ++k) {
-        acc_crank[k] = tangential[k] + centripetal[k];
-    }
-    principal_inertia_apply(model->crank_inertia_kgm2, axes, motion.omega_crank, inertia_omega);
-    principal_inertia_apply(model->crank_inertia_kgm2, axes, motion.alpha_crank, inertia_alpha);
-    body_wrench(model, model->crank_mass_kg, acc_crank, motion.omega_crank, inertia_omega,
-                inertia_alpha, crank_force, crank_moment);
-    v3_cross(crank_com, crank_force, lever);
+    /* crank: turns about the fixed axis a = -y_m, principal axes [e1, y_m, n1], COM at
+     * c e1 (normal to a). Its Newton-Euler moment about the motor point, along a, is
+     * a . (I alpha + omega x I omega + c e1 x m (a_com - g)) = thetadd1 (I_y + m c^2)
+     * - m c a . (e1 x g): a . (omega x I omega) = 0 for omega along the principal axis a, and
+     * the centripetal force passes through the axis. The rod's force and moment act at the
+     * tip l1 e1. */
+    double c = model->crank_com_along_m, mass = model->crank_mass_kg;
+    double crank_B[3], tip_lever[3], e1_cross_g[3];
     v3_scale(model->crank_length_m, geom->e1, crank_B);
     v3_cross(crank_B, rod_force, tip_lever);
-    for (int k = 0; k < 3; ++k) {
-        crank_moment[k] += lever[k] + tip_lever[k] + tip_moment[k]; /* about the motor point */
-    }
-    tau[0] = v3_dot(geom->axis, crank_moment) + model->rotor_inertia_reflected_kgm2 * thetadd[0];
+    v3_cross(geom->e1, model->gravity_B_mps2, e1_cross_g);
+    tau[0] = thetadd[0] * (model->crank_inertia_kgm2[1] + mass * c * c
+                           + model->rotor_inertia_reflected_kgm2)
+             - mass * c * v3_dot(geom->axis, e1_cross_g)
+             + v3_dot(geom->axis, tip_lever) + v3_dot(geom->axis, tip_moment);
 }
 
 /* RNEA with the platform's R_BP and E and the legs' joint frames at q already evaluated. */
