@@ -70,9 +70,8 @@ static inline void m6_apply_t(const double m[6][6], const double x[6], double ou
     }
 }
 
-/* Angular velocities and accelerations of a leg's bodies and its crank tip acceleration. */
+/* Angular velocity and acceleration of a leg's rod and its crank tip acceleration. */
 typedef struct rss6i_leg_motion {
-    double omega_crank[3], alpha_crank[3];  /* crank (and tip) */
     double omega_rod[3], alpha_rod[3];      /* rod (U-joint outer frame) */
     double acc_tip[3];                      /* crank tip c */
 } rss6i_leg_motion;

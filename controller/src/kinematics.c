@@ -63,22 +63,18 @@ void rss6i_leg_motion_eval(const rss6_model *model, const rss6_leg_frame *geom,
                            const double thetad[3], const double thetadd[3],
                            rss6i_leg_motion *out)
 {
-    double omega_elbow[3], tilt_rate[3], coriolis[3], crank_B[3], centripetal[3], tangential[3];
-    v3_scale(thetad[0], geom->axis, out->omega_crank);
-    v3_scale(thetadd[0], geom->axis, out->alpha_crank);
+    double omega_elbow[3], tilt_rate[3], coriolis[3];
     v3_scale(thetad[0] + thetad[1], geom->axis, omega_elbow);
     v3_scale(thetad[2], geom->n3, tilt_rate);
     v3_cross(omega_elbow, tilt_rate, coriolis); /* n3 turns with the elbow body */
+    /* the tip l1 e1 turns about a = -y_m: a x e1 = n1, a x (a x e1) = -e1 */
+    double tangential = model->crank_length_m * thetadd[0];
+    double centripetal = -model->crank_length_m * thetad[0] * thetad[0];
     for (int k = 0; k < 3; ++k) {
         out->omega_rod[k] = omega_elbow[k] + tilt_rate[k];
         out->alpha_rod[k] = (thetadd[0] + thetadd[1]) * geom->axis[k] + thetadd[2] * geom->n3[k]
                             + coriolis[k];
-    }
-    v3_scale(model->crank_length_m, geom->e1, crank_B);
-    v3_cross(out->alpha_crank, crank_B, tangential);
-    v3_centripetal(out->omega_crank, crank_B, centripetal);
-    for (int k = 0; k < 3; ++k) {
-        out->acc_tip[k] = tangential[k] + centripetal[k];
+        out->acc_tip[k] = tangential * geom->n1[k] + centripetal * geom->e1[k];
     }
 }
 
