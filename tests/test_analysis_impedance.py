@@ -17,9 +17,6 @@ from cosim.analysis.margins import is_stable, loop_margins, pole_near
 from models.mx64 import MotorConstants, ServoConstants
 from models.params import load_robot
 
-OLD_MASS = [2.0, 2.0, 2.0, 0.02, 0.02, 0.02]
-
-
 @pytest.fixture(scope="module")
 def robot():
     return load_robot()
@@ -49,7 +46,7 @@ def test_stepped_simulation_equals_the_transfer_function(robot, setup):
                                    delays.measurement_periods, period)
     expected = np.squeeze(ct.forced_response(closed, time, force).outputs)
     stepped = simulate_impedance_response(motor, servo, axis, delays.command_s,
-                                          delays.measurement_periods, period, force, 0)
+                                          delays.measurement_periods, period, force, 0, 0)
     assert_allclose(stepped, expected, atol=1e-9 * np.max(np.abs(expected)))
 
 
@@ -75,36 +72,64 @@ def test_more_desired_mass_gives_more_gain_margin(robot, setup):
     assert margins[0] < margins[1] < margins[2]
 
 
-def test_former_masses_lose_the_z_axis_and_the_parameter_file_meets_the_design(robot, setup):
+def test_the_robot_adds_its_own_inertia_to_the_desired_mass(robot, setup):
+    # The controller's u assumes zero acceleration while compliant, so the estimate carries
+    # the robot's inertial reaction: where the servos follow (a soft K, a slow mode) the
+    # platform's mode is sqrt(K / (M + m)), not the layer's sqrt(K / M).
     motor, servo, delays, period = setup
-    old = axis_impedances(load_robot(overrides={"controller.impedance.mass": OLD_MASS}),
-                          robot.home_pose)[2]
-    assert old.mass < old.task_inertia
-    assert not is_stable(impedance_closed_loop(motor, servo, old, delays.command_s,
-                                               delays.measurement_periods, period))
+    for axis in axis_impedances(robot, robot.home_pose)[::2]:           # x, z, pitch
+        soft = dataclasses.replace(axis, stiffness=0.04 * axis.stiffness
+                                   ).with_apparent_damping_ratio(0.3)    # a clear pair
+        closed = estimator_closed_loop(motor, servo, soft, delays.command_s,
+                                       delays.measurement_periods, period)
+        _, mode_rad_s = pole_near(closed, soft.apparent_natural_frequency_rad_s)
+        assert_allclose(mode_rad_s, math.sqrt(soft.stiffness / (soft.mass + soft.task_inertia)),
+                        rtol=0.02)
+        assert mode_rad_s < 0.93 * math.sqrt(soft.stiffness / soft.mass)
+
+
+def test_a_light_mass_is_stable_with_enough_damping(robot, setup):
+    # M a tenth of the robot's task inertia: the fed-back inertia, lagged by the servo, the
+    # delay and the low-pass, is negative damping near 25 Hz, which D has to outweigh.
+    motor, servo, delays, period = setup
+    axis = dataclasses.replace(axis_impedances(robot, robot.home_pose)[0], mass=0.1,
+                               stiffness=866.0)
+    verdicts = [is_stable(impedance_closed_loop(motor, servo,
+                                                dataclasses.replace(axis, damping=damping),
+                                                delays.command_s, delays.measurement_periods,
+                                                period))
+                for damping in (2.0, 4.0, 10.0, 50.0)]
+    assert verdicts == [False, False, True, True]
+
+
+def test_the_parameter_file_has_gain_margin_and_the_design_damps_its_mode(robot, setup):
+    motor, servo, delays, period = setup
     for axis in axis_impedances(robot, robot.home_pose):
-        assert axis.damping / (2.0 * math.sqrt(axis.stiffness * axis.mass)) >= 1.0 - 1e-3
         loop = estimator_loop(motor, servo, axis, delays.command_s, delays.measurement_periods,
                               period)
         assert loop_margins(loop).gain_margin >= 3.0
-        closed = estimator_closed_loop(motor, servo, axis, delays.command_s,
+        designed = design_impedance(motor, servo, axis, delays.command_s,
+                                    delays.measurement_periods, period, 3.0)
+        assert (designed.mass, designed.stiffness) == (axis.mass, axis.stiffness)
+        assert designed.apparent_damping_ratio >= 1.0
+        closed = estimator_closed_loop(motor, servo, designed, delays.command_s,
                                        delays.measurement_periods, period)
-        assert pole_near(closed, math.sqrt(axis.stiffness / axis.mass))[0] >= 1.0 - 1e-3
+        mode_damping, _ = pole_near(closed, designed.apparent_natural_frequency_rad_s)
+        assert mode_damping >= 1.0 - 1e-6
+        loop = estimator_loop(motor, servo, designed, delays.command_s,
+                              delays.measurement_periods, period)
+        assert loop_margins(loop).gain_margin >= 3.0
 
 
-def test_design_raises_the_former_z_mass_above_the_robot_inertia(robot, setup):
+def test_design_raises_the_mass_when_no_damping_gives_the_margin(robot, setup):
     motor, servo, delays, period = setup
-    old = axis_impedances(load_robot(overrides={"controller.impedance.mass": OLD_MASS}),
-                          robot.home_pose)[2]
-    designed = design_impedance(motor, servo, old, delays.command_s,
-                                     delays.measurement_periods, period, 3.0)
-    assert designed.mass > 2.0 * old.task_inertia
-    assert designed.damping >= 2.0 * math.sqrt(designed.stiffness * designed.mass)
-    assert designed.stiffness == old.stiffness
-    closed = estimator_closed_loop(motor, servo, designed, delays.command_s,
-                                   delays.measurement_periods, period)
-    mode_damping, _ = pole_near(closed, math.sqrt(designed.stiffness / designed.mass))
-    assert mode_damping >= 1.0 - 1e-6
+    light = dataclasses.replace(axis_impedances(robot, robot.home_pose)[2], mass=0.2)
+    designed = design_impedance(motor, servo, light, delays.command_s,
+                                delays.measurement_periods, period, 8.0)
+    assert designed.mass > light.mass
+    loop = estimator_loop(motor, servo, designed, delays.command_s,
+                          delays.measurement_periods, period)
+    assert loop_margins(loop).gain_margin >= 8.0
 
 
 def test_loop_gain_below_one_means_stable_for_any_measurement_delay(robot, setup):
@@ -121,6 +146,7 @@ def test_slow_bus_costs_a_measurement_period():
     slow = bus_delays(load_robot(overrides={"bus.baud_rate_bps": 1000000,
                                             "bus.read_mode": "read"}))
     assert fast.cycle_s < slow.cycle_s
+    assert fast.command_s == slow.command_s == 0.0        # Gauss-Seidel: same tick
     assert fast.measurement_periods == 1
     assert slow.measurement_periods == math.ceil(slow.cycle_s / 0.002)
 
@@ -129,7 +155,7 @@ def test_bad_inputs_raise_named_errors(robot, setup):
     motor, servo, delays, period = setup
     axis = axis_impedances(robot, robot.home_pose)[0]
     with pytest.raises(AnalysisError, match="delay_s"):
-        impedance_closed_loop(motor, servo, axis, 0.0, 1, period)
+        impedance_closed_loop(motor, servo, axis, -0.001, 1, period)
     with pytest.raises(AnalysisError, match="whole number"):
         impedance_closed_loop(motor, servo, axis, delays.command_s, 1, 0.0025)
     with pytest.raises(AnalysisError, match="design_impedance"):

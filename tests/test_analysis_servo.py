@@ -12,7 +12,8 @@ from cosim.analysis.agreement import servo_step_agreement
 from cosim.analysis.inertia import actuator_inertia_kgm2, load_inertia_range
 from cosim.analysis.margins import pole_figures
 from cosim.analysis.servo_loop import (_closed_loop_poles_and_sensitivity, design_servo_gains,
-                                       servo_closed_loop, with_gain_registers)
+                                       servo_closed_loop, servo_closed_loop_with_rates,
+                                       with_gain_registers)
 from controller.core import ControllerCore
 from models.mx64 import MotorConstants, ServoConstants, pid_gains
 from models.params import load_robot
@@ -58,6 +59,27 @@ def test_vectorised_closed_loop_poles_equal_python_control(motor, servo):
         expected = expected[np.abs(expected) > 1e-9]
         found = poles[row][np.abs(poles[row]) > 1e-9]
         assert_allclose(np.sort_complex(found), np.sort_complex(expected), atol=1e-7)
+
+
+def test_acceleration_is_the_one_the_current_carries_before_the_pid_update(motor, servo):
+    # Goal step of S ticks at sample 0 from rest: the PID answers at once, but the current
+    # read at a sample was driven by the previous sample's voltage. So the acceleration is 0
+    # at sample 0 and, at sample 1, that of the voltage held since sample 0 decayed by the
+    # back-EMF and viscous damping: (k_V V_0 / J) exp(-d T / J).
+    load, step_ticks = 2.0e-3, 10.0
+    closed = servo_closed_loop_with_rates(motor, servo, load)
+    response = ct.forced_response(closed, np.arange(3) * servo.pid_period_s,
+                                  np.vstack([np.full(3, step_ticks), np.zeros(3)]))
+    acceleration = np.asarray(response.outputs)[2]
+    inertia = motor.reflected_inertia_kgm2 + load
+    damping = motor.emf_damping_Nms + motor.viscous_friction_Nms
+    pwm_0 = (servo.kp_pwm_per_tick + servo.ki_pwm_per_tick_s * servo.pid_period_s
+             + servo.kd_pwm_s_per_tick / servo.pid_period_s) * step_ticks
+    volts_0 = pwm_0 / servo.pwm_full_scale * motor.supply_voltage_V
+    expected_1 = (motor.torque_per_voltage_Nm_per_V * volts_0 / inertia
+                  * math.exp(-damping * servo.pid_period_s / inertia) * servo.ticks_per_rad)
+    assert acceleration[0] == 0.0
+    assert_allclose(acceleration[1], expected_1, rtol=1e-9)
 
 
 def test_rotor_adds_its_reflected_inertia_to_the_actuator_inertia(robot, motor):

@@ -131,7 +131,7 @@ def servo_step_agreement(robot: RobotParams, leg: int = 0, step_ticks: int = 100
 
 
 IMPEDANCE_SCENARIO = Path(__file__).with_name("impedance_step.toml")
-COMPLIANT_MODE = 2     # controller `mode` output (docs/controller.md)
+COLLISION_STOP_MODE, COMPLIANT_MODE = 1, 2     # controller `mode` output (docs/controller.md)
 
 
 def impedance_step_agreement(robot: RobotParams, out_dir: Path | None = None,
@@ -140,9 +140,10 @@ def impedance_step_agreement(robot: RobotParams, out_dir: Path | None = None,
 
     Runs ``impedance_step.toml`` through the master (controller, bus and plant FMUs; the
     plant without Coulomb friction, which the linear model leaves out) and predicts the same
-    run with :func:`simulate_impedance_response`, engaging the impedance layer where the
-    co-simulated controller entered COMPLIANT (the force monitor's detection is not part of
-    the linear model). Both responses start at the force step.
+    run with :func:`simulate_impedance_response`, with the stop and the impedance layer
+    engaged where the co-simulated controller entered COLLISION_STOP and COMPLIANT (the
+    force monitor's thresholds and timers are not part of the linear model). Both responses
+    start at the force step.
     """
     from cosim.runner import run_scenario        # the master loads FMUs: only here
     from cosim.scenario import load_scenario
@@ -155,9 +156,12 @@ def impedance_step_agreement(robot: RobotParams, out_dir: Path | None = None,
     results = np.load(Path(out_dir) / "results.npy")
     time_s = results["time"]
     onset = int(np.argmax(time_s >= onset_s - 1e-9))
-    compliant = np.nonzero(results["controller.mode"] == COMPLIANT_MODE)[0]
-    if compliant.size == 0:
-        raise AnalysisError("impedance_step_agreement: the controller never became COMPLIANT")
+    mode = results["controller.mode"]
+    stopped, compliant = (np.nonzero(mode == value)[0]
+                          for value in (COLLISION_STOP_MODE, COMPLIANT_MODE))
+    if compliant.size == 0 or stopped.size == 0:
+        raise AnalysisError("impedance_step_agreement: the controller never stopped and "
+                            "became COMPLIANT")
     period_s = float(robot["bus.control_period_s"])
     if abs((time_s[1] - time_s[0]) - period_s) > 1e-9:
         raise AnalysisError("impedance_step_agreement: the scenario must record every "
@@ -166,9 +170,12 @@ def impedance_step_agreement(robot: RobotParams, out_dir: Path | None = None,
     delays = bus_delays(robot)
     axis = axis_impedances(robot, robot.home_pose)[0]
     force = np.full(len(time_s) - onset, force_N)
+    # A recorded row holds the outputs as they were at its time, i.e. of the controller step
+    # one period earlier (docs/master.md): that step is the first one in the new mode.
     predicted = simulate_impedance_response(motor, servo, axis, delays.command_s,
                                             delays.measurement_periods, period_s, force,
-                                            int(compliant[0]) - onset)
+                                            int(stopped[0]) - 1 - onset,
+                                            int(compliant[0]) - 1 - onset)
     simulated = results["plant.pose[1]"][onset:] - results["plant.pose[1]"][onset - 1]
     return compare_steps(time_s[onset:] - time_s[onset], predicted, simulated,
                          force_N / axis.stiffness)

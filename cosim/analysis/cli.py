@@ -69,10 +69,10 @@ def run(args: argparse.Namespace) -> int:
     report.plot_map(impedance_maps, np.log10(IMPEDANCE_MAP_STIFFNESS_FACTORS),
                     IMPEDANCE_MAP_DAMPING_RATIOS,
                     [f"{name}: M = {axis.mass:.3g}" for name, axis in zip(report.AXES, axes)],
-                    "log10(K / K_default)", "design ζ = D / 2√(KM)",
+                    "log10(K / K_default)", "apparent ζ = (D + b) / 2√(K(M + m))",
                     ("unstable", "stable", f"GM ≥ {report.IMPEDANCE_GAIN_MARGIN_TARGET:g}"),
-                    [(0.0, axis.damping / (2.0 * np.sqrt(axis.stiffness * axis.mass)))
-                     for axis in axes], out_dir / "impedance_map.png")
+                    [(0.0, axis.apparent_damping_ratio) for axis in axes],
+                    out_dir / "impedance_map.png")
     plots += [("servo_map.png", "servo stability map"),
               ("impedance_map.png", "impedance stability maps")]
     path = report.write_report(figures, plots, out_dir)

@@ -69,7 +69,7 @@ def load_inertia_range(robot: RobotParams, n_rings: int = 3, n_heights: int = 5
 
 
 def task_axis_inertias(robot: RobotParams, pose: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """What the servos see of each task-space axis at a pose.
 
     Returns
@@ -83,6 +83,10 @@ def task_axis_inertias(robot: RobotParams, pose: np.ndarray
         ``g_j = 1 / √[(G_u^T G_u)^{-1}]_jj``: servos of stiffness k give the axis the
         stiffness ``g_j² k`` against a force along it (``(G_u^T G_u)^{-1} / k`` is the
         servos' compliance in task space; the other axes deflect freely).
+    crank_rate_metric : ndarray, shape (6,)
+        ``(G_u^T G_u)_jj``, the sum over the motors of (crank rate per axis rate)²: motors
+        with viscous friction b_v (N·m·s/rad each) resist motion along the axis with
+        ``b_v (G_u^T G_u)_jj`` (N·s/m or N·m·s/rad).
     """
     load_core = ControllerCore(robot, include_rotor_inertia=False)
     full_core = ControllerCore(robot, include_rotor_inertia=True)
@@ -91,4 +95,5 @@ def task_axis_inertias(robot: RobotParams, pose: np.ndarray
     metric = g_u.T @ g_u
     task_inertia = np.diag(g_u.T @ actuator_inertia_kgm2(full_core, pose) @ g_u)
     load = np.diag(g_u.T @ actuator_inertia_kgm2(load_core, pose) @ g_u) / np.diag(metric)
-    return task_inertia, load, 1.0 / np.sqrt(np.diag(np.linalg.inv(metric)))
+    return (task_inertia, load, 1.0 / np.sqrt(np.diag(np.linalg.inv(metric))),
+            np.diag(metric).copy())

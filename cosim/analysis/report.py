@@ -5,6 +5,7 @@ functions of the robot), then I/O at the edge (:func:`plot_*`, :func:`write_repo
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -102,6 +103,7 @@ def impedance_figures(robot: RobotParams, delays: BusDelays) -> dict:
     rows = {key: [] for key in ("damping_ratio", "natural_frequency_rad_s",
                                 "least_damped_damping_ratio",
                                 "least_damped_natural_frequency_rad_s", "design_damping_ratio",
+                                "apparent_damping_ratio", "task_damping",
                                 "dominant_natural_frequency_rad_s", "gain_margin",
                                 "delay_limit_s", "delay_independent", "stable", "task_inertia",
                                 "proposed_mass",
@@ -112,18 +114,18 @@ def impedance_figures(robot: RobotParams, delays: BusDelays) -> dict:
         stable = is_stable(closed)
         rows["stable"].append(stable)
         rows["task_inertia"].append(axis.task_inertia)
+        rows["task_damping"].append(axis.task_damping)
         rows["design_damping_ratio"].append(
             axis.damping / (2.0 * math.sqrt(axis.stiffness * axis.mass)))
-        poles = pole_figures(estimator_closed_loop(motor, servo, axis, delays.command_s,
-                                                   delays.measurement_periods, period_s))
+        rows["apparent_damping_ratio"].append(axis.apparent_damping_ratio)
+        loop_closed = estimator_closed_loop(motor, servo, axis, delays.command_s,
+                                            delays.measurement_periods, period_s)
+        poles = pole_figures(loop_closed)
         rows["least_damped_damping_ratio"].append(poles.damping_ratio)
         rows["least_damped_natural_frequency_rad_s"].append(
             poles.least_damped_natural_frequency_rad_s)
         rows["dominant_natural_frequency_rad_s"].append(poles.dominant_natural_frequency_rad_s)
-        mode_zeta, mode_wn = pole_near(
-            estimator_closed_loop(motor, servo, axis, delays.command_s,
-                                  delays.measurement_periods, period_s),
-            math.sqrt(axis.stiffness / axis.mass))
+        mode_zeta, mode_wn = pole_near(loop_closed, axis.apparent_natural_frequency_rad_s)
         rows["damping_ratio"].append(mode_zeta)            # the impedance mode's
         rows["natural_frequency_rad_s"].append(mode_wn)
         if stable:
@@ -178,17 +180,16 @@ def impedance_stability_map(robot: RobotParams, axis: AxisImpedance, delays: Bus
                             damping_ratios: np.ndarray) -> np.ndarray:
     """Map over (K, D) of one axis, M fixed: 0 unstable, 1 stable, 2 stable with GM >= target.
 
-    K is ``factor · K_axis``; D is ``ζ · 2 √(K M)`` for the given design damping ratios ζ.
+    K is ``factor · K_axis``; D is set for the given apparent damping ratios
+    ``(D + b) / (2 √(K (M + m)))`` (:meth:`AxisImpedance.with_apparent_damping_ratio`).
     """
     motor, servo = MotorConstants.from_robot(robot), ServoConstants.from_robot(robot)
     period_s = float(robot["bus.control_period_s"])
     verdict = np.zeros((len(damping_ratios), len(stiffness_factors)), dtype=int)
     for column, factor in enumerate(stiffness_factors):
-        stiffness = axis.stiffness * factor
+        stiffer = dataclasses.replace(axis, stiffness=axis.stiffness * factor)
         for row, zeta in enumerate(damping_ratios):
-            candidate = AxisImpedance(axis.mass, zeta * 2.0 * math.sqrt(stiffness * axis.mass),
-                                      stiffness, axis.task_inertia,
-                                      axis.servo_load_inertia_kgm2, axis.joint_per_axis)
+            candidate = stiffer.with_apparent_damping_ratio(float(zeta))
             if not is_stable(impedance_closed_loop(motor, servo, candidate, delays.command_s,
                                                    delays.measurement_periods, period_s)):
                 continue
@@ -325,27 +326,31 @@ def write_report(figures: dict, plots: list[tuple[str, str]], out_dir: Path) -> 
         f"{imp['period_s'] * 1e3:.0f} ms, bus cycle {imp['bus_cycle_time_s'] * 1e6:.0f} µs: "
         f"command delay {imp['command_delay_s'] * 1e3:.0f} ms, measurement delay "
         f"{imp['measurement_delay_s'] * 1e3:.0f} ms)", "",
-        "ζ design = D / 2√(KM); impedance mode = the closed-loop pole nearest √(K/M); least "
-        "damped = the loop's least damped pole; GM = gain margin of the wrench-estimate loop; "
+        "m, b = the robot's task inertia and viscous friction along the axis, which the "
+        "estimate adds to the layer's M and D; ζ apparent = (D + b) / 2√(K(M + m)); impedance "
+        "mode = the closed-loop pole nearest √(K/(M + m)); least damped = the loop's least "
+        "damped pole; GM = gain margin of the wrench-estimate loop; "
         f"delay limit = largest measurement delay with a stable loop (scanned to "
         f"{imp['delay_scan_max_s'] * 1e3:.0f} ms; 'any' = |L| < 1 everywhere, stable for "
         "every delay).", "",
-        "| axis | M | D | K | m (robot) | ζ design | impedance mode ζ @ rad/s | least damped ζ @ "
-        "rad/s | GM | delay limit s | proposed M |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| axis | M | D | K | m (robot) | b (robot) | ζ apparent | impedance mode ζ @ rad/s | "
+        "least damped ζ @ rad/s | GM | delay limit s | proposed M | proposed D |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for j, name in enumerate(imp["axes"]):
         lines.append(
             f"| {name} | {imp['mass'][j]:.4g} | {imp['damping'][j]:.4g} | "
             f"{imp['stiffness'][j]:.4g} | {imp['task_inertia'][j]:.4g} | "
-            f"{imp['design_damping_ratio'][j]:.3f} | "
+            f"{imp['task_damping'][j]:.3g} | {imp['apparent_damping_ratio'][j]:.3f} | "
             f"{imp['damping_ratio'][j]:.3f} @ {imp['natural_frequency_rad_s'][j]:.3g} | "
             f"{imp['least_damped_damping_ratio'][j]:.3f} @ "
             f"{imp['least_damped_natural_frequency_rad_s'][j]:.3g} | "
             f"{fmt(imp['gain_margin'][j])} | "
             f"{'any' if imp['delay_independent'][j] else fmt(imp['delay_limit_s'][j])} | "
-            f"{imp['proposed_mass'][j]:.4g} |")
-    lines += ["", "## Agreement with simulation", ""]
+            f"{imp['proposed_mass'][j]:.4g} | {imp['proposed_damping'][j]:.4g} |")
+    lines += ["", f"- impedance modes critically damped (ζ ≥ 1 on every axis, stable): "
+              f"{imp['critically_damped']} (the proposed M and D make them so)", "",
+              "## Agreement with simulation", ""]
     for name in ("servo", "impedance"):
         part = agree[name]
         lines.append(

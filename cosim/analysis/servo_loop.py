@@ -44,11 +44,12 @@ def with_gain_registers(servo: ServoConstants, p_register: int, i_register: int,
 
 
 def motor_plant(motor: MotorConstants, load_inertia_kgm2: float) -> ct.StateSpace:
-    """Continuous plant, output side of the gear: ``[V, τ_load]`` to ``[q, q̈]``.
+    """Continuous plant, output side of the gear: ``[V, τ_load]`` to ``[q, q̇, q̈]``.
 
     Inputs: motor voltage (V) and an external torque on the crank (N·m, positive along q);
-    states ``[q, q̇]``; outputs the angle (rad) and ``q̈ = (η N k_t V/R + τ_load − d q̇)/J``
-    (rad/s²), the acceleration the measured current carries (the impedance loop needs it).
+    states ``[q, q̇]``; outputs the angle (rad), its rate (rad/s) and
+    ``q̈ = (η N k_t V/R + τ_load − d q̇)/J`` (rad/s²). The measured current carries
+    ``J q̈ + b_v q̇ − τ_load`` (the motor torque), which is what the impedance loop needs.
 
     Parameters
     ----------
@@ -64,13 +65,14 @@ def motor_plant(motor: MotorConstants, load_inertia_kgm2: float) -> ct.StateSpac
     inputs = np.array([[torque_per_volt, 1.0]]) / inertia_kgm2
     return ct.ss([[0.0, 1.0], [0.0, -damping_Nms / inertia_kgm2]],
                  np.vstack([np.zeros((1, 2)), inputs]),
-                 [[1.0, 0.0], [0.0, -damping_Nms / inertia_kgm2]],
-                 np.vstack([np.zeros((1, 2)), inputs]))
+                 [[1.0, 0.0], [0.0, 1.0], [0.0, -damping_Nms / inertia_kgm2]],
+                 np.vstack([np.zeros((2, 2)), inputs]))
 
 
 def _plant_ticks(motor: MotorConstants, servo: ServoConstants,
                  load_inertia_kgm2: float) -> ct.StateSpace:
-    """The plant with the hold at ``pid_rate_hz``: ``[PWM units, N·m]`` to ``[ticks, ticks/s²]``."""
+    """The plant with the hold at ``pid_rate_hz``: ``[PWM units, N·m]`` to
+    ``[ticks, ticks/s, ticks/s²]``."""
     volts_per_pwm = motor.supply_voltage_V / servo.pwm_full_scale
     scale_in = np.diag([volts_per_pwm, 1.0])
     return ct.c2d(servo.ticks_per_rad * motor_plant(motor, load_inertia_kgm2) * scale_in,
@@ -99,21 +101,33 @@ def servo_closed_loop(motor: MotorConstants, servo: ServoConstants,
     return ct.feedback(servo_open_loop(motor, servo, load_inertia_kgm2), 1)
 
 
-def servo_closed_loop_with_acceleration(motor: MotorConstants, servo: ServoConstants,
-                                        load_inertia_kgm2: float) -> ct.StateSpace:
-    """Discrete closed servo loop: ``[goal ticks, load torque N·m]`` to ``[ticks, ticks/s²]``.
+def servo_closed_loop_with_rates(motor: MotorConstants, servo: ServoConstants,
+                                 load_inertia_kgm2: float) -> ct.StateSpace:
+    """Discrete closed servo loop: ``[goal ticks, load torque N·m]`` to
+    ``[ticks, ticks/s, ticks/s²]``.
 
-    The acceleration is the one at the sample instants, after the PID output of that sample
-    is applied (what the current read at that instant carries). The load torque is held over
-    each servo sample.
+    Angle and rate are those at the sample instants. The acceleration is the one just
+    before the sample's PID update, driven by the previous sample's PWM and load torque
+    (both held over a servo sample): what the current read at that instant carries, since
+    the plant's current register at t is ``(V − k_e N ω(t)) / R`` with the voltage the PID
+    set one servo sample earlier. A goal reaches the PID at its sample (no feedthrough to
+    any output).
     """
     plant = _plant_ticks(motor, servo, load_inertia_kgm2)
-    pid = ct.ss(servo_pid(servo))
     dt = servo.pid_period_s
+    states, inputs = plant.nstates, plant.ninputs
+    # states [x, previous input]: the acceleration row reads the input held until now
+    held = ct.ss(np.block([[plant.A, np.zeros((states, inputs))],
+                           [np.zeros((inputs, states + inputs))]]),
+                 np.vstack([plant.B, np.eye(inputs)]),
+                 np.block([[plant.C[:2], np.zeros((2, inputs))],
+                           [plant.C[2:], plant.D[2:]]]),
+                 np.zeros((3, inputs)), dt)
+    pid = ct.ss(servo_pid(servo))
     # error -> PWM on input 0, load torque passed through on input 1
     controller = ct.append(pid, ct.ss([], [], [], [[1.0]], dt))
-    forward = plant * controller
-    return ct.feedback(forward, ct.ss([], [], [], [[1.0, 0.0], [0.0, 0.0]], dt))
+    return ct.feedback(held * controller,
+                       ct.ss([], [], [], [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]], dt))
 
 
 @dataclasses.dataclass(frozen=True)
