@@ -425,7 +425,9 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
      * Jacobian before the converged pose. A step whose residual is not below
      * FK_CHORD_CONTRACTION times the last one evaluates the Jacobian at its iterate (a Newton
      * step), as does the first step without a matrix. Each residual takes only the IK's first
-     * stage (no theta2, theta3, frame vectors). Converged: |q_a - theta1(y)| <=
+     * stage (no theta2, theta3, frame vectors); with chord steps, a start at the last
+     * converged pose (the cascade's warm start) reuses that pose's crank sines and cosines
+     * for its residual, the same numbers its IK would give. Converged: |q_a - theta1(y)| <=
      * FK_TOLERANCE_RAD, whatever the steps were. */
     double y[6], y_last[6], step[6], largest_last = HUGE_VAL, sin_q_a[6], cos_q_a[6];
     for (int i = 0; i < RSS6_N_POSE; ++i) {
@@ -436,8 +438,13 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
     }
     data->fk_iterations = 0;
     int halvings = 0;
+    /* implies fk_step_matrix_valid (both are set on convergence): the first step is a chord
+     * step, which needs no IK first stage at y */
+    int start_known = data->fk_chord_steps_ok && data->fk_start_valid
+                      && memcmp(y_guess, data->fk_start_pose, sizeof data->fk_start_pose) == 0;
     for (;;) {
-        rss6_status status = pose_trig(model, data, y);
+        int trig_known = start_known && data->fk_iterations == 0;
+        rss6_status status = trig_known ? RSS6_OK : pose_trig(model, data, y);
         if (status == RSS6_ERR_UNREACHABLE && data->fk_iterations > 0
             && halvings < FK_MAX_HALVINGS) {
             /* The step overshot out of reach: back off along it. */
@@ -453,12 +460,19 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
         }
         double residual[6], largest = 0.0;
         for (int i = 0; i < RSS6_N_LEGS; ++i) { /* q_a - theta1, wrapped, from sin and cos */
-            const rss6_leg_frame *leg = &data->legs[i];
-            residual[i] = near_zero_angle(sin_q_a[i] * leg->c1 - cos_q_a[i] * leg->s1,
-                                          cos_q_a[i] * leg->c1 + sin_q_a[i] * leg->s1);
+            double s1 = trig_known ? data->fk_start_crank_sin[i] : data->legs[i].s1;
+            double c1 = trig_known ? data->fk_start_crank_cos[i] : data->legs[i].c1;
+            residual[i] = near_zero_angle(sin_q_a[i] * c1 - cos_q_a[i] * s1,
+                                          cos_q_a[i] * c1 + sin_q_a[i] * s1);
             largest = fmax(largest, fabs(residual[i]));
         }
         if (largest <= FK_TOLERANCE_RAD) {
+            if (trig_known) { /* converged at the start: its IK first stage for G */
+                status = pose_trig(model, data, y);
+                if (status != RSS6_OK) {
+                    return status;
+                }
+            }
             break;
         }
         if (data->fk_iterations == FK_MAX_ITERATIONS) {
@@ -497,8 +511,11 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
     memcpy(data->fk_step_matrix, data->Gu_inv, sizeof data->fk_step_matrix);
     data->fk_step_matrix_valid = 1;
     for (int i = 0; i < RSS6_N_POSE; ++i) {
-        y_out[i] = y[i];
+        y_out[i] = data->fk_start_pose[i] = y[i];
+        data->fk_start_crank_sin[i] = data->legs[i].s1;
+        data->fk_start_crank_cos[i] = data->legs[i].c1;
     }
+    data->fk_start_valid = 1;
     return RSS6_OK;
 }
 

@@ -93,6 +93,10 @@ typedef struct rss6_data {
     double fk_step_matrix[RSS6_N_POSE][RSS6_N_POSE]; /* the FK's iteration matrix: G_u^-1 at
                                              * the last pose where an FK evaluated G */
     int fk_step_matrix_valid;               /* 0 until an FK has evaluated G */
+    double fk_start_pose[RSS6_N_POSE];      /* the last converged FK pose and its crank */
+    double fk_start_crank_sin[RSS6_N_LEGS]; /* angles' sines and cosines: the residual of */
+    double fk_start_crank_cos[RSS6_N_LEGS]; /* a next FK warm-started there (chord steps) */
+    int fk_start_valid;                     /* 0 until an FK has converged */
     int fk_chord_steps_ok;                  /* 1 (set by the cascade only): the FK keeps
                                              * fk_step_matrix while it contracts (chord
                                              * steps), so its result depends on the previous
