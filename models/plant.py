@@ -287,9 +287,19 @@ OUTPUTS: dict[str, tuple[int, bool]] = {
     "applied_wrench": (6, False), "true_wrench": (6, False), "contact_point": (3, False),
     "contact_force": (3, False), "constraint_error": (1, False),
 }
-# Outputs are computed lazily in groups: the cheap state group and two costlier extras.
-_OUTPUT_GROUPS = ("state", "constraint_error", "true_wrench")
-_OUTPUT_GROUP_OF = {name: name if name in _OUTPUT_GROUPS else "state" for name in OUTPUTS}
+# Outputs are computed lazily, a group at a time, on the first read after a step: a master
+# reads the servo registers every bus cycle and the truth only when it records.
+_OUTPUT_GROUP_OF = {
+    "dxl_present_position": "registers", "dxl_present_speed": "registers",
+    "dxl_present_load": "registers", "dxl_current": "registers",
+    "pose": "platform", "twist": "platform",
+    "joint_angle": "torques", "joint_torque": "torques", "motor_torque": "torques",
+    "applied_wrench": "loads", "contact_point": "loads", "contact_force": "loads",
+    "true_wrench": "true_wrench", "constraint_error": "constraint_error",
+}
+_OUTPUT_GROUPS = tuple(dict.fromkeys(_OUTPUT_GROUP_OF.values()))
+# the groups that read the ext_* inputs: computed before a new ext_* value replaces the old
+_INPUT_READING_GROUPS = ("loads", "true_wrench")
 _OUTPUT_DTYPES = {name: np.int64 if integer else float for name, (_, integer) in OUTPUTS.items()}
 _INDEXED = re.compile(r"^(\w+)\[(\d+)\]$")
 
@@ -405,6 +415,11 @@ class Rss6PlantSim:
         self._values = {name: [0 if integer else 0.0] * size
                         for name, (size, integer) in OUTPUTS.items()}
         self._stale: set[str] = set()      # output groups not yet computed for this state
+        self._refreshers = {"registers": self._register_outputs, "platform": self._platform_outputs,
+                            "torques": self._torque_outputs, "loads": self._load_outputs,
+                            "true_wrench": self._true_wrench_output,
+                            "constraint_error": self._constraint_error_output}
+        self._servo_values: tuple[list, list] | None = None   # rates and currents, per state
         self.time_s = 0.0
         self._mbs = None
         self._stepper = None
@@ -439,7 +454,7 @@ class Rss6PlantSim:
                            - self._present_ticks).astype(float).tolist()
         self._update_drives()
         self._external_loads()
-        self._stale = set(_OUTPUT_GROUPS)
+        self._new_state()
 
     def _build(self, origins: np.ndarray, rotations: np.ndarray) -> None:
         system = exu.SystemContainer()
@@ -504,6 +519,7 @@ class Rss6PlantSim:
         self._stepper = None
         ode2_index = np.array([mbs.GetNodeODE2Index(n) for n in self._nodes])
         self._state_columns = ode2_index[:, None] + np.arange(7)
+        self._crank_ep_columns = self._state_columns[1:1 + N_LEGS, 3:].copy()
         reference = np.asarray(mbs.systemData.GetODE2Coordinates(
             configuration=exu.ConfigurationType.Reference))
         self._reference = reference[self._state_columns]
@@ -581,8 +597,8 @@ class Rss6PlantSim:
 
     def _crank_acceleration(self) -> np.ndarray:
         """Crank angular accelerations (rad/s², about −y_m) at the present state."""
-        columns = self._state_columns[1:1 + N_LEGS, 3:]
-        accelerations = np.asarray(self._mbs.systemData.GetODE2Coordinates_tt())[columns]
+        accelerations = np.asarray(
+            self._mbs.systemData.GetODE2Coordinates_tt())[self._crank_ep_columns]
         ep = self._coords[1:1 + N_LEGS, 3:]
         return np.einsum("ni,nij,nj->n", ep, self._crank_maps[1], accelerations)
 
@@ -737,7 +753,7 @@ class Rss6PlantSim:
             self._solve(self.time_s, substep)
             self._read_state()
         self.time_s = start + h
-        self._stale = set(_OUTPUT_GROUPS)
+        self._new_state()
 
     def advance(self, duration_s: float, step_s: float) -> None:
         """``do_step`` repeatedly, ``round(duration_s / step_s)`` steps of ``step_s``."""
@@ -783,7 +799,7 @@ class Rss6PlantSim:
         self.time_s = start + len(goal_ticks) * step_s
         self._restart_from_present_state()
         self._read_state()
-        self._stale = set(_OUTPUT_GROUPS)
+        self._new_state()
 
     def _solve(self, t: float, h: float) -> None:
         """One Exudyn step from t to t + h (see :class:`_Stepper`)."""
@@ -834,36 +850,57 @@ class Rss6PlantSim:
     def _refresh(self, group: str) -> None:
         """Compute one output group from the present state."""
         self._stale.discard(group)
-        if group == "state":
-            self._state_outputs()
-        elif group == "constraint_error":
-            self._values["constraint_error"] = [self._constraint_error()]
-        elif group == "true_wrench":
-            self._values["true_wrench"] = self._true_wrench(
-                np.array(self._platform_state()[0])).tolist()
+        self._refreshers[group]()
 
-    def _state_outputs(self) -> None:
+    def _new_state(self) -> None:
+        """A new output state (after setup or a step): every output group is stale."""
+        self._stale = set(_OUTPUT_GROUPS)
+        self._servo_values = None
+
+    def _servo_state(self) -> tuple[list, list]:
+        """Crank rates (rad/s) and joint-side motor currents (A) of the present state, as
+        lists, computed once per state (the registers and the torques share them)."""
+        if self._servo_values is None:
+            rate = self._crank_rate.tolist()
+            current = self._servo_bank.current(self._voltage, rate) if self.drive == "servo" \
+                else [0.0] * N_LEGS
+            self._servo_values = rate, current
+        return self._servo_values
+
+    def _register_outputs(self) -> None:
+        """The servo registers: present position, speed, load and current."""
         values = self._values
-        values["pose"], values["twist"] = self._platform_state()
-        values["joint_angle"] = self._crank_angle.tolist()
-        rate = self._crank_rate.tolist()
-        reflected = self.motor.reflected_inertia_kgm2 if self.rotor_inertia else 0.0
-        acceleration = self._crank_acceleration().tolist()
-        if self.drive == "servo":
-            current = self._servo_bank.current(self._voltage, rate)
-            connector_torque = [offset - damping * w for offset, damping, w in zip(
-                self._drive_offset, self._drive_damping, rate)]
-        else:
-            current = [0.0] * N_LEGS
-            connector_torque = (self.spring_stiffness * (self._crank_home - self._crank_angle)
-                                - self.spring_damping * self._crank_rate).tolist()
-        values["joint_torque"] = [torque - reflected * a
-                                  for torque, a in zip(connector_torque, acceleration)]
-        torque_per_current = self.motor.torque_per_current_Nm_per_A
-        values["motor_torque"] = [torque_per_current * i for i in current]
+        rate, current = self._servo_state()
         values["dxl_present_position"] = self._present_ticks.tolist()
         (values["dxl_present_speed"], values["dxl_present_load"],
          values["dxl_current"]) = mx64.status_registers(rate, current, self.motor, self.servo)
+
+    def _platform_outputs(self) -> None:
+        self._values["pose"], self._values["twist"] = self._platform_state()
+
+    def _torque_outputs(self) -> None:
+        """Crank angles, true shaft torques and current-derived motor torques."""
+        values = self._values
+        rate, current = self._servo_state()
+        values["joint_angle"] = self._crank_angle.tolist()
+        reflected = self.motor.reflected_inertia_kgm2 if self.rotor_inertia else 0.0
+        acceleration = self._crank_acceleration().tolist()
+        if self.drive == "servo":            # the connector's torque a − d·ω, less J·θ̈
+            values["joint_torque"] = [offset - damping * w - reflected * a for
+                                      offset, damping, w, a in zip(
+                                          self._drive_offset, self._drive_damping, rate,
+                                          acceleration)]
+        else:
+            connector_torque = (self.spring_stiffness * (self._crank_home - self._crank_angle)
+                                - self.spring_damping * self._crank_rate).tolist()
+            values["joint_torque"] = [torque - reflected * a
+                                      for torque, a in zip(connector_torque, acceleration)]
+        torque_per_current = self.motor.torque_per_current_Nm_per_A
+        values["motor_torque"] = [torque_per_current * i for i in current]
+
+    def _load_outputs(self) -> None:
+        """The scenario wrench as applied and the obstacle's contact force and point."""
+        values = self._values
         if self._contacts:
             values["contact_force"] = sum((f for _, _, f in self._contacts), np.zeros(3)).tolist()
             values["contact_point"] = np.average(
@@ -873,6 +910,13 @@ class Rss6PlantSim:
             values["contact_force"] = values["contact_point"] = [0.0, 0.0, 0.0]
         values["applied_wrench"] = self.inputs["ext_force"].tolist() \
             + self.inputs["ext_torque"].tolist()
+
+    def _true_wrench_output(self) -> None:
+        self._values["true_wrench"] = self._true_wrench(
+            np.array(self.output_values("pose"))).tolist()
+
+    def _constraint_error_output(self) -> None:
+        self._values["constraint_error"] = [self._constraint_error()]
 
     def _true_wrench(self, pose: np.ndarray) -> np.ndarray:
         """Scenario wrench plus contact force, projected on the platform."""
@@ -933,21 +977,22 @@ class Rss6PlantSim:
         """
         base, where = self._lookup(name, True)
         if isinstance(value, np.ndarray):
-            values = value.astype(float).ravel().tolist()
+            values = np.asarray(value, dtype=float).ravel().tolist()
         else:
             values = [float(v) for v in np.ravel(value)] if np.ndim(value) else [float(value)]
         if len(values) != where.stop - where.start:
             raise PlantError(f"{name}: expected {where.stop - where.start} values, got {len(values)}")
-        if not all(math.isfinite(v) for v in values):
+        if not all(map(math.isfinite, values)):
             raise PlantError(f"{name}: must be finite, got {value!r}")
-        if INPUTS[base][1] and not all(v.is_integer() for v in values):
+        if INPUTS[base][1] and not all(map(float.is_integer, values)):
             raise PlantError(f"{name}: must be whole numbers, got {value!r}")
-        if base == "dxl_goal_position" and not all(0 <= v <= mx64.REGISTER_MAX for v in values):
+        if base == "dxl_goal_position" and not 0 <= min(values) <= max(values) <= mx64.REGISTER_MAX:
             raise PlantError(f"{name}: goal position register must be in 0..4095, got {value!r}")
         if base == "ext_body" and not all(BODY_NONE <= v < BODY_FIRST_ROD + N_LEGS for v in values):
             raise PlantError(f"{name}: body index must be 0 (none), 1 (platform), 2..7 (cranks) "
                              f"or 8..13 (rods), got {value!r}")
         if base != "dxl_goal_position":
-            for group in tuple(self._stale):   # the present outputs keep the inputs they saw
-                self._refresh(group)
+            for group in _INPUT_READING_GROUPS:   # the present outputs keep the inputs they saw
+                if group in self._stale:
+                    self._refresh(group)
         self.inputs[base][where] = values

@@ -102,6 +102,11 @@ def parse_overrides(text: str) -> dict:
     return overrides
 
 
+def _is_run(indices: list[int]) -> bool:
+    """Consecutive increasing integers (so a slice selects them)."""
+    return indices == list(range(indices[0], indices[0] + len(indices)))
+
+
 def _names(base: str, size: int) -> list[str]:
     return [base] if size == 1 else [f"{base}[{k}]" for k in range(1, size + 1)]
 
@@ -136,6 +141,7 @@ class Rss6Plant(Fmi2Slave):
         self.output_index: dict[str, dict[int, int]] = {"Real": {}, "Integer": {}}
         self.input_index: dict[str, dict[int, tuple[str, int]]] = {"Real": {}, "Integer": {}}
         self.read_plans: dict[tuple, object] = {}       # (kind, vrs) -> read plan or False
+        self.write_plans: dict[tuple, object] = {}      # (kind, vrs) -> write plan or False
         self.inputs_changed: set[str] = set()
         self.plant = None
         self.failure = ""          # the first error's message; non-empty: do_step refuses
@@ -202,11 +208,7 @@ class Rss6Plant(Fmi2Slave):
         if self.plant is None:
             return 0
         base, index = self.output_names[flat_index]
-        return self._output_list(base)[index]
-
-    def _output_list(self, base: str) -> list:
-        """This step's values of one output (computed by the plant on first read)."""
-        return self.plant.output_values(base)
+        return self.plant.output_values(base)[index]   # computed by the plant on first read
 
     def _fast_outputs(self, vrs, kind: str):
         """This step's outputs by value reference if all vrs are outputs of ``kind``, else None.
@@ -214,7 +216,8 @@ class Rss6Plant(Fmi2Slave):
         pythonfmu's own getters call one Python getter per variable; a master reads ~50
         outputs per step, in the same groups every step. Each group of vrs gets a read plan
         once (the outputs it touches, where each vr sits in their concatenation); the plant
-        computes only the outputs read (docs/plant.md).
+        computes only the outputs read (docs/plant.md). A group that reads whole outputs in
+        their own order (the usual case) is served as the concatenation itself.
         """
         if self.plant is None:
             return None
@@ -225,12 +228,16 @@ class Rss6Plant(Fmi2Slave):
         if plan is False:
             return None
         bases, pick = plan
+        output_values = self.plant.output_values
         values = []
         for base in bases:
-            values += self._output_list(base)
+            values += output_values(base)
+        if pick is None:
+            return values
         return list(pick(values)) if len(vrs) > 1 else [pick(values)]
 
     def _read_plan(self, vrs, kind: str):
+        """(output base names, picker or None for all of them in order), or False."""
         index = self.output_index[kind]
         if not vrs or not all(vr in index for vr in vrs):
             return False
@@ -239,8 +246,11 @@ class Rss6Plant(Fmi2Slave):
         start, offset = 0, {}
         for base in bases:
             offset[base] = start
-            start += len(_names(base, _OUTPUT_SIZES[base]))
-        return bases, operator.itemgetter(*(offset[base] + i for base, i in wanted))
+            start += _OUTPUT_SIZES[base]
+        positions = [offset[base] + i for base, i in wanted]
+        if positions == list(range(start)):
+            return bases, None
+        return bases, operator.itemgetter(*positions)
 
     def get_real(self, vrs):
         values = self._fast_outputs(vrs, "Real")
@@ -251,16 +261,40 @@ class Rss6Plant(Fmi2Slave):
         return super().get_integer(vrs) if values is None else values
 
     def _fast_inputs(self, vrs, values, kind: str) -> bool:
-        """Stage inputs of ``kind`` by value reference in one pass; False if any vr is not one."""
-        index = self.input_index[kind]
-        try:
-            targets = [index[vr] for vr in vrs]
-        except KeyError:
+        """Stage inputs of ``kind`` by value reference; False if any vr is not one.
+
+        Like the reads, each group of vrs gets a write plan once: per input it touches, the
+        elements written and where their values sit in ``values`` (slices when both run
+        in order, the usual case: one array assignment per input).
+        """
+        key = (kind, tuple(vrs))
+        plan = self.write_plans.get(key)
+        if plan is None:
+            plan = self.write_plans[key] = self._write_plan(vrs, kind)
+        if plan is False:
             return False
-        for (base, i), value in zip(targets, values):
-            self.values[base][i] = value
+        for base, elements, positions in plan:
+            self.values[base][elements] = values[positions] if type(positions) is slice \
+                else [values[p] for p in positions]
             self.inputs_changed.add(base)
         return True
+
+    def _write_plan(self, vrs, kind: str):
+        """[(input base name, element indices, positions in the values)], or False."""
+        index = self.input_index[kind]
+        if not vrs or not all(vr in index for vr in vrs):
+            return False
+        targets = [index[vr] for vr in vrs]
+        plan = []
+        for base in dict.fromkeys(base for base, _ in targets):
+            positions = [p for p, (b, _) in enumerate(targets) if b == base]
+            elements = [targets[p][1] for p in positions]
+            if _is_run(positions) and _is_run(elements):
+                plan.append((base, slice(elements[0], elements[-1] + 1),
+                             slice(positions[0], positions[-1] + 1)))
+            else:
+                plan.append((base, elements, positions))
+        return plan
 
     def set_integer(self, vrs, values):
         if not self._fast_inputs(vrs, values, "Integer"):
