@@ -5,12 +5,15 @@ import pytest
 
 from cosim.sweep.report import agreement_share
 from cosim.sweep.stability import (POSE_SIGNALS, WRENCH_SIGNALS, WRENCH_STD_N,
-                                   controller_overrides, impedance_axes, predicted_stable,
-                                   settled_spread, settled_wrench_std)
+                                   controller_overrides, impedance_axes, impedance_stability,
+                                   predicted_stable, settled_spread, settled_wrench_std)
 from models.params import load_robot
+from rss6.paths import REPO_ROOT
 
 MASS_X = "controller.controller.impedance.mass[1]"
 DAMPING_X = "controller.controller.impedance.damping[1]"
+STIFFNESS_X = "controller.controller.impedance.stiffness[1]"
+PUSH = REPO_ROOT / "studies" / "scenarios" / "impedance_push.toml"
 
 
 def test_controller_parameters_become_robot_overrides():
@@ -52,9 +55,23 @@ def test_settled_spread_tells_decay_from_growth():
 
 
 def test_more_damping_stabilises_a_light_impedance():
-    # desired mass below the robot's own task-space inertia along x: damping decides
-    assert not predicted_stable({MASS_X: "1.0", DAMPING_X: "20"})
-    assert predicted_stable({MASS_X: "1.0", DAMPING_X: "250"})
+    # desired mass a tenth of the robot's own task-space inertia along x: damping decides
+    assert not predicted_stable({MASS_X: "0.1", DAMPING_X: "3"})
+    assert predicted_stable({MASS_X: "0.1", DAMPING_X: "20"})
+
+
+@pytest.mark.parametrize("damping_Ns_m, stable", [(4.0, False), (20.0, True)])
+def test_co_simulated_push_settles_where_the_analysis_predicts(damping_Ns_m, stable):
+    # One point on each side of the predicted boundary (D about 6 N s/m at K = 866 N/m):
+    # the co-simulation either settles at the noise floor or oscillates in the drive's
+    # current limit, and the analysis tells which.
+    sets = {MASS_X: "0.1", STIFFNESS_X: "866.0", DAMPING_X: repr(damping_Ns_m),
+            "scenario.stop_time_s": "1.2"}
+    outcome = impedance_stability(PUSH, sets, {})
+    assert outcome["stable"] is stable
+    assert outcome["predicted_stable"] is stable
+    assert (outcome["wrench_std_N"] < 0.5 * WRENCH_STD_N if stable
+            else outcome["wrench_std_N"] > 10.0 * WRENCH_STD_N)
 
 
 def test_agreement_share_counts_successful_runs_only():

@@ -23,8 +23,11 @@ CONTROLLER_PREFIX = "controller."
 IMPEDANCE_PREFIX = "controller.impedance."
 SETTLE_WINDOW_FRACTION = 0.25       # over the last quarter of the run, the wrench estimate
 WRENCH_STD_N = 1.0                  # of each judged axis has a standard deviation below this
-WRENCH_STD_NM = 0.1                 # (forces; settled runs show about 0.3 N from current
-                                    # quantisation, oscillating ones several N) or this
+WRENCH_STD_NM = 0.1                 # (forces) or this (moments). Settled runs show the
+                                    # quantisation and friction floor, 0.12-0.9 N; unstable
+                                    # loops grow into the drive's current limit, 41-56 N;
+                                    # friction limit cycles near the boundary 1.1-7.3 N
+                                    # (docs/sweeps.md, stability_map)
 POSE_SIGNALS = [f"plant.pose[{i}]" for i in range(1, 7)]
 WRENCH_SIGNALS = [f"controller.wrench_est[{i}]" for i in range(1, 7)]
 _INDEXED = re.compile(r"^(?P<key>[^\[\]]+)\[(?P<index>\d+)\]$")
