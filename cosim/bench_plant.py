@@ -2,9 +2,9 @@
 
 Both runs drive the same motion: the paper's circle (x = 0.025 sin 2t, y = 0.025 cos 2t
 about the home pose) as goal ticks from the controller core's IK, precomputed so that only
-the plant is timed. The FMU run is a master's traffic per step: set six goal registers,
-``fmi2DoStep``, read the 24 servo registers and the truth (pose, twist, joint and motor
-torques). The standalone run is the same Exudyn model in ONE ``SolveDynamic`` call with the
+the plant is timed. The FMU run is a master's traffic per step through the master's own
+FMU slave (``cosim.slave.FmuSlave``): set six goal registers, ``fmi2DoStep``, read the 24
+servo registers and the truth (pose, twist, joint and motor torques). The standalone run is the same Exudyn model in ONE ``SolveDynamic`` call with the
 servo update in its pre-step user function (``Rss6PlantSim.solve_standalone``).
 
 The FMU run also gives the inverse-dynamics mismatch at 2 rad/s that the plant tests only
@@ -17,10 +17,8 @@ import os
 import time
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-
 from controller.core import ControllerCore
+from cosim.slave import FmuSlave
 from models import mx64
 from models.params import load_robot
 from models.plant import Rss6PlantSim, rpy_rate_matrix
@@ -44,36 +42,35 @@ def _rms_pct(measured: np.ndarray, expected: np.ndarray) -> float:
 
 
 def run_fmu(goal_ticks: np.ndarray) -> tuple[float, float, dict[str, np.ndarray]]:
-    """Wall and CPU time per step (s) and the recorded truth of the FMU run."""
-    description = read_model_description(FMU_PATH)
-    refs = {v.name: v.valueReference for v in description.modelVariables}
-    fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(FMU_PATH),
-                    modelIdentifier=description.coSimulation.modelIdentifier,
-                    instanceName="bench")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.setReal([refs[f"start_pose[{k}]"] for k in range(1, 7)],
-                circle_pose(load_robot().home_pose, 0.0).tolist())
-    fmu.exitInitializationMode()
-    goal_refs = [refs[f"dxl_goal_position[{k}]"] for k in range(1, 7)]
-    register_refs = [refs[f"{base}[{k}]"] for base in (
+    """Wall and CPU time per step (s) and the recorded truth of the FMU run.
+
+    The FMU is driven as the master drives it (``cosim.slave.FmuSlave``: value references
+    resolved once into groups, one FMI call per group and type on preallocated ctypes
+    arrays), not through fmpy's list-building convenience calls.
+    """
+    pose = circle_pose(load_robot().home_pose, 0.0)
+    slave = FmuSlave("bench", FMU_PATH)
+    slave.setup(0.0, None, {f"start_pose[{k}]": float(pose[k - 1]) for k in range(1, 7)})
+    slave.start()
+    goals = slave.group([f"dxl_goal_position[{k}]" for k in range(1, 7)])
+    registers = slave.group([f"{base}[{k}]" for base in (
         "dxl_present_position", "dxl_present_speed", "dxl_present_load", "dxl_current")
-        for k in range(1, 7)]
-    truth = ("pose", "twist", "joint_torque", "motor_torque")
-    truth_refs = [refs[f"{base}[{k}]"] for base in truth for k in range(1, 7)]
-    recorded = np.empty((len(goal_ticks), len(truth_refs)))
-    start, start_cpu = time.perf_counter(), time.process_time()
-    for k, goals in enumerate(goal_ticks):
-        fmu.setInteger(goal_refs, goals.tolist())
-        fmu.doStep(k * STEP_S, STEP_S)
-        fmu.getInteger(register_refs)
-        recorded[k] = fmu.getReal(truth_refs)
-    wall_s = (time.perf_counter() - start) / len(goal_ticks)
-    cpu_s = (time.process_time() - start_cpu) / len(goal_ticks)
-    fmu.terminate()
-    fmu.freeInstance()
-    return wall_s, cpu_s, {name: recorded[:, 6 * i:6 * i + 6] for i, name in enumerate(truth)}
+        for k in range(1, 7)])
+    truth_names = ("pose", "twist", "joint_torque", "motor_torque")
+    truth = slave.group([f"{base}[{k}]" for base in truth_names for k in range(1, 7)])
+    recorded = np.empty((len(goal_ticks), len(truth)))
+    try:
+        start, start_cpu = time.perf_counter(), time.process_time()
+        for k, step_goals in enumerate(goal_ticks.tolist()):
+            slave.set(goals, step_goals)
+            slave.do_step(k * STEP_S, STEP_S)
+            slave.get(registers)
+            recorded[k] = slave.get(truth)
+        wall_s = (time.perf_counter() - start) / len(goal_ticks)
+        cpu_s = (time.process_time() - start_cpu) / len(goal_ticks)
+    finally:
+        slave.end()
+    return wall_s, cpu_s, {name: recorded[:, 6 * i:6 * i + 6] for i, name in enumerate(truth_names)}
 
 
 def run_standalone(robot, goal_ticks: np.ndarray) -> tuple[float, float, np.ndarray]:

@@ -86,6 +86,9 @@ class _Binding:
         self.step_multiple = step_multiple
         self.input_names: list[str] = []
         self.input_sources: list[tuple] = []  # ("link", binding, index, factor, offset) | ("signal", f)
+        # input_sources compiled once resolved: ("copy", binding, start, stop) for a run of
+        # plain links to consecutive outputs of one source, else ("source", input source)
+        self.input_plan: list[tuple] = []
         self.output_names: list[str] = []
         self.input_group: VariableGroup | None = None
         self.output_group: VariableGroup | None = None
@@ -175,13 +178,32 @@ class FixedStepAlgorithm:
                 step(b, t_s, b.step_multiple * base_step_s)
 
 
-def _input_values(binding: _Binding, t_s: float) -> list:
-    values = []
+def _compile_inputs(binding: _Binding) -> None:
+    """Build ``binding.input_plan``: consecutive plain links (factor 1, offset 0) to
+    consecutive outputs of one source become one slice copy of its output buffer."""
+    plan: list[tuple] = []
     for source in binding.input_sources:
+        if source[0] == "link" and source[3] == 1.0 and source[4] == 0.0:
+            src, index = source[1], source[2]
+            if plan and plan[-1][0] == "copy" and plan[-1][1] is src and plan[-1][3] == index:
+                plan[-1] = ("copy", src, plan[-1][2], index + 1)
+            else:
+                plan.append(("copy", src, index, index + 1))
+        else:
+            plan.append(("source", source))
+    binding.input_plan = plan
+
+
+def _input_values(binding: _Binding, t_s: float) -> list:
+    values: list = []
+    for segment in binding.input_plan:
+        if segment[0] == "copy":
+            values += segment[1].output_values[segment[2]:segment[3]]
+            continue
+        source = segment[1]
         if source[0] == "link":
             _, src, index, factor, offset = source
-            value = src.output_values[index]
-            values.append(value if factor == 1.0 and offset == 0.0 else factor * value + offset)
+            values.append(factor * src.output_values[index] + offset)
         else:
             values.append(sum(f(t_s) for f in source[1]))
     return values
@@ -346,6 +368,8 @@ class Execution:
                     binding.recorded_values = binding.slave.get(binding.recorded_group)
                 if binding.input_group is not None:
                     binding.input_values = binding.slave.get(binding.input_group)
+            for binding in ordered:
+                _compile_inputs(binding)
             accessors = self._accessors(columns)
             wall_start = wallclock.perf_counter()
             progress_every = max(1, stop_tick // 100)

@@ -173,6 +173,15 @@ class MockSlave(Slave):
 
 
 _CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
+_GET = {kind: f"fmi2Get{kind}" for kind in _CTYPE}
+_SET = {kind: f"fmi2Set{kind}" for kind in _CTYPE}
+_FMI2_WARNING = 1
+
+
+def _raise_failed(function: str, status: int) -> None:
+    """fmpy's rule for a failed call (any status worse than fmi2Warning), its exception."""
+    from fmpy.fmi1 import FMICallException
+    raise FMICallException(function=function, status=status)
 
 
 class FmuSlave(Slave):
@@ -221,6 +230,10 @@ class FmuSlave(Slave):
                               instanceName=self.name)
         self._callbacks = self._make_callbacks()
         self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        # the FMU's functions as fmpy loaded them (argument types set), called without
+        # fmpy's per-call Python wrapper: the get/set/doStep of every step
+        self._native = {name: getattr(self._fmu.dll, name)
+                        for name in ("fmi2DoStep", *_GET.values(), *_SET.values())}
         self._fmu.setupExperiment(startTime=start_time_s, stopTime=stop_time_s)
         if parameters:
             group = self.group(list(parameters))
@@ -232,7 +245,9 @@ class FmuSlave(Slave):
 
     def do_step(self, t_s, dt_s):
         try:
-            self._fmu.fmi2DoStep(self._fmu.component, t_s, dt_s, 1)
+            status = self._native["fmi2DoStep"](self._fmu.component, t_s, dt_s, 1)
+            if status > _FMI2_WARNING:
+                _raise_failed("fmi2DoStep", status)
         except Exception:
             self._failed = True
             raise
@@ -255,57 +270,58 @@ class FmuSlave(Slave):
 
     # -- values -------------------------------------------------------------------------------
     @staticmethod
-    def _arrays(group: VariableGroup) -> dict[str, tuple]:
-        """ctypes value-reference and value arrays of `group`, built once and kept on it."""
+    def _arrays(group: VariableGroup) -> dict[str, list]:
+        """Per type: ctypes value-reference array, count, value array, and whether the value
+        array holds what the last `set` sent; built once and kept on `group`."""
         arrays = group.fmi_arrays
         if arrays is None:
             arrays = {}
             for kind, refs in group.value_references.items():
                 if kind != "String":
-                    arrays[kind] = ((ctypes.c_uint * len(refs))(*refs), len(refs),
-                                    (_CTYPE[kind] * len(refs))())
+                    arrays[kind] = [(ctypes.c_uint * len(refs))(*refs), len(refs),
+                                    (_CTYPE[kind] * len(refs))(), False]
             group.fmi_arrays = arrays
         return arrays
 
     def get(self, group):
-        fmu = self._fmu
-        arrays = self._arrays(group)
+        component, native = self._fmu.component, self._native
         values: list = []
-        if "Real" in arrays:
-            refs, n, buffer = arrays["Real"]
-            fmu.fmi2GetReal(fmu.component, refs, n, buffer)
-            values.extend(buffer)
-        if "Integer" in arrays:
-            refs, n, buffer = arrays["Integer"]
-            fmu.fmi2GetInteger(fmu.component, refs, n, buffer)
-            values.extend(buffer)
-        if "Boolean" in arrays:
-            refs, n, buffer = arrays["Boolean"]
-            fmu.fmi2GetBoolean(fmu.component, refs, n, buffer)
-            values.extend(bool(b) for b in buffer)
+        for kind, entry in self._arrays(group).items():
+            refs, n, buffer, _ = entry
+            status = native[_GET[kind]](component, refs, n, buffer)
+            if status > _FMI2_WARNING:
+                _raise_failed(_GET[kind], status)
+            entry[3] = False               # the buffer now holds what was read
+            values += buffer[:] if kind != "Boolean" else [bool(b) for b in buffer]
         if "String" in group.value_references:
             values.extend(s.decode("utf-8") if isinstance(s, bytes) else s
-                          for s in fmu.getString(group.value_references["String"]))
+                          for s in self._fmu.getString(group.value_references["String"]))
         return values
 
     def set(self, group, values):
-        fmu = self._fmu
-        arrays = self._arrays(group)
-        if "Real" in arrays:
-            refs, n, buffer = arrays["Real"]
-            buffer[:] = [float(v) for v in values[group.slices["Real"]]]
-            fmu.fmi2SetReal(fmu.component, refs, n, buffer)
-        if "Integer" in arrays:
-            refs, n, buffer = arrays["Integer"]
-            buffer[:] = [int(round(float(v))) for v in values[group.slices["Integer"]]]
-            fmu.fmi2SetInteger(fmu.component, refs, n, buffer)
-        if "Boolean" in arrays:
-            refs, n, buffer = arrays["Boolean"]
-            buffer[:] = [1 if _truthy(v) else 0 for v in values[group.slices["Boolean"]]]
-            fmu.fmi2SetBoolean(fmu.component, refs, n, buffer)
+        """Write `values`; a type whose values equal those its last `set` sent is skipped
+        (an FMU input keeps its value), so a group that changed in one type costs one call."""
+        component, native = self._fmu.component, self._native
+        for kind, entry in self._arrays(group).items():
+            refs, n, buffer, sent = entry
+            part = values[group.slices[kind]]
+            if kind == "Boolean":
+                part = [1 if _truthy(v) else 0 for v in part]
+            if sent and buffer[:] == part:
+                continue
+            try:
+                buffer[:] = part               # ints and floats as they are
+            except TypeError:                  # ctypes takes no float for an Integer
+                buffer[:] = [int(round(float(v))) for v in part] if kind == "Integer" \
+                    else [float(v) for v in part]
+            entry[3] = False                   # not known to be sent until the call succeeds
+            status = native[_SET[kind]](component, refs, n, buffer)
+            if status > _FMI2_WARNING:
+                _raise_failed(_SET[kind], status)
+            entry[3] = True
         if "String" in group.value_references:
-            fmu.setString(group.value_references["String"],
-                          [str(v) for v in values[group.slices["String"]]])
+            self._fmu.setString(group.value_references["String"],
+                                [str(v) for v in values[group.slices["String"]]])
 
     # -- logging ------------------------------------------------------------------------------
     def _make_callbacks(self):
