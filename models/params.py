@@ -117,6 +117,8 @@ SCHEMA: dict[str, tuple[str, tuple[int, ...], Any, Any]] = {
     "controller.trajectory.p2p_target": ("float", (6,), -10.0, 10.0),
     "controller.trajectory.p2p_duration": ("float", (), 1e-6, 1e4),
     "controller.filter.current_time_constant": ("float", (), 0.0, 10.0),
+    "plant.current_noise_A": ("float", (), 0.0, 1.0),
+    "plant.noise_seed": ("int", (), 0, 2**31 - 1),
 }
 
 

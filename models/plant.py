@@ -420,6 +420,9 @@ class Rss6PlantSim:
                             "true_wrench": self._true_wrench_output,
                             "constraint_error": self._constraint_error_output}
         self._servo_values: tuple[list, list] | None = None   # rates and currents, per state
+        self.current_noise_A = float(robot["plant.current_noise_A"])
+        self.noise_seed = int(robot["plant.noise_seed"])
+        self._current_noise_A = [0.0] * N_LEGS
         self.time_s = 0.0
         self._mbs = None
         self._stepper = None
@@ -454,6 +457,7 @@ class Rss6PlantSim:
                            - self._present_ticks).astype(float).tolist()
         self._update_drives()
         self._external_loads()
+        self._noise_rng = np.random.default_rng(self.noise_seed)
         self._new_state()
 
     def _build(self, origins: np.ndarray, rotations: np.ndarray) -> None:
@@ -853,9 +857,17 @@ class Rss6PlantSim:
         self._refreshers[group]()
 
     def _new_state(self) -> None:
-        """A new output state (after setup or a step): every output group is stale."""
+        """A new output state (after setup or a step): every output group is stale.
+
+        With current-sense noise on, this state's noise is drawn here, one value per servo,
+        whether or not the registers are read: the sequence depends only on the seed and
+        the number of steps.
+        """
         self._stale = set(_OUTPUT_GROUPS)
         self._servo_values = None
+        if self.current_noise_A > 0.0:
+            self._current_noise_A = self._noise_rng.normal(
+                0.0, self.current_noise_A, N_LEGS).tolist()
 
     def _servo_state(self) -> tuple[list, list]:
         """Crank rates (rad/s) and joint-side motor currents (A) of the present state, as
@@ -874,6 +886,9 @@ class Rss6PlantSim:
         values["dxl_present_position"] = self._present_ticks.tolist()
         (values["dxl_present_speed"], values["dxl_present_load"],
          values["dxl_current"]) = mx64.status_registers(rate, current, self.motor, self.servo)
+        if self.current_noise_A > 0.0:    # the sensed current, noise added before quantisation
+            values["dxl_current"] = mx64.current_register(
+                np.add(current, self._current_noise_A), self.servo).tolist()
 
     def _platform_outputs(self) -> None:
         self._values["pose"], self._values["twist"] = self._platform_state()
