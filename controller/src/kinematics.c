@@ -42,7 +42,6 @@ static void leg_frame_from_trig(const rss6_model *model, int leg, rss6_leg_frame
         out->u[k] = out->c12 * x_m[k] + out->s12 * z_m[k];
         out->n3[k] = -out->s12 * x_m[k] + out->c12 * z_m[k];
         out->d[k] = out->c3 * out->u[k] + out->s3 * out->y_m[k];
-        out->tip_B[k] = model->base_points_B[leg][k] + model->crank_length_m * out->e1[k];
     }
 }
 
@@ -151,12 +150,9 @@ static double near_zero_angle(double s, double c)
     return atan2(s, c);
 }
 
-/* Second stage: the angles and the frame vectors from the sines and cosines of leg_trig. */
-static void leg_complete(const rss6_model *model, int leg, double theta[3], rss6_leg_frame *frame)
+/* Second stage: the frame vectors from the sines and cosines of leg_trig. */
+static void leg_frame_complete(const rss6_model *model, int leg, rss6_leg_frame *frame)
 {
-    theta[0] = crank_angle(frame);
-    theta[1] = atan2(frame->s2, frame->c2);
-    theta[2] = asin(frame->s3);
     frame->c12 = frame->c1 * frame->c2 - frame->s1 * frame->s2;
     frame->s12 = frame->s1 * frame->c2 + frame->c1 * frame->s2;
     leg_frame_from_trig(model, leg, frame);
@@ -186,21 +182,30 @@ static rss6_status pose_trig(const rss6_model *model, rss6_data *data, const dou
     return RSS6_OK;
 }
 
-/* IK second stage of every leg (after pose_trig): q and the joint frames. */
-static void pose_complete(const rss6_model *model, rss6_data *data)
+/* IK second stage of every leg (after pose_trig): the joint frames, all that G, the rates
+ * and the RNEA need. */
+static void pose_frames(const rss6_model *model, rss6_data *data)
 {
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        leg_complete(model, leg, &data->q[RSS6_Q_LEG(leg, 0)], &data->legs[leg]);
+        leg_frame_complete(model, leg, &data->legs[leg]);
     }
 }
 
 rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double y[6])
 {
     rss6_status status = pose_trig(model, data, y);
-    if (status == RSS6_OK) {
-        pose_complete(model, data);
+    if (status != RSS6_OK) {
+        return status;
     }
-    return status;
+    pose_frames(model, data);
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) { /* the legs' angles in q */
+        const rss6_leg_frame *frame = &data->legs[leg];
+        double *theta = &data->q[RSS6_Q_LEG(leg, 0)];
+        theta[0] = crank_angle(frame);
+        theta[1] = atan2(frame->s2, frame->c2);
+        theta[2] = asin(frame->s3);
+    }
+    return RSS6_OK;
 }
 
 static int outside(double value, const double limits[2])
@@ -480,7 +485,7 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
         }
         if (!(data->fk_chord_steps_ok && data->fk_step_matrix_valid
               && largest <= FK_CHORD_CONTRACTION * largest_last)) {
-            pose_complete(model, data);
+            pose_frames(model, data);
             status = rss6i_jacobian(model, data);
             if (status == RSS6_OK && !data->Gu_valid) {
                 status = RSS6_ERR_SINGULAR;
@@ -500,7 +505,7 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
         data->fk_iterations += 1;
         halvings = 0;
     }
-    pose_complete(model, data);
+    pose_frames(model, data);
     rss6_status status = rss6i_jacobian(model, data);
     if (status == RSS6_OK) {
         status = rss6i_gu_condition(model, data);

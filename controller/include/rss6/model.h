@@ -64,7 +64,6 @@ typedef struct rss6_leg_frame {
     double u[3];      /* the rod's projection direction in the crank plane */
     double n3[3];     /* u x y_m: the tilt axis */
     double d[3];      /* rod direction, crank tip to platform */
-    double tip_B[3];  /* crank tip c in B */
     double s1, c1, s12, c12, s2, c2, s3, c3; /* sin/cos of theta1, theta1 + theta2, theta2,
                                               * theta3 */
 } rss6_leg_frame;
@@ -77,7 +76,10 @@ typedef struct rss6_data {
     double E[3][3];                         /* rate matrix at pose[]: omega_B = E rpy_dot */
     double anchors_B[RSS6_N_LEGS][3];       /* R_BP a_i: platform anchors about the platform
                                              * origin, B components, at pose[] */
-    double q[RSS6_N_Q];                     /* gamma(y) */
+    double q[RSS6_N_Q];                     /* gamma(y) after an IK (rss6_ik, check_pose,
+                                             * loop_jacobian, expected_torques); the FK sets
+                                             * q[0:6] only (G, rates and RNEA need the legs'
+                                             * frames, not their angles) */
     rss6_leg_frame legs[RSS6_N_LEGS];       /* joint frames at q */
     double qd[RSS6_N_Q];
     double qdd[RSS6_N_Q];
