@@ -155,7 +155,11 @@ rss6_status rss6_rnea(const rss6_model *model, rss6_data *data, const double q[2
 void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const double ydd[6],
                                  double u_out[6])
 {
-    for (int i = 0; i < RSS6_N_Q; ++i) { /* qdd = G ydd + g */
+    /* qdd = G ydd + g and G^T tau_ID; G's first six rows are the identity */
+    for (int i = 0; i < RSS6_N_POSE; ++i) {
+        data->qdd[i] = data->g[i] + ydd[i];
+    }
+    for (int i = RSS6_N_POSE; i < RSS6_N_Q; ++i) {
         double sum = data->g[i];
         for (int j = 0; j < RSS6_N_POSE; ++j) {
             sum += data->G[i][j] * ydd[j];
@@ -163,13 +167,14 @@ void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const
         data->qdd[i] = sum;
     }
     rnea(model, data->R_BP, data->E, data->legs, data->qd, data->qdd, data->tau_id);
-    double projected[6]; /* G^T tau_ID; G's first six rows are the identity */
+    double projected[6];
     for (int j = 0; j < RSS6_N_POSE; ++j) {
-        double sum = data->tau_id[j];
-        for (int i = RSS6_N_POSE; i < RSS6_N_Q; ++i) {
-            sum += data->G[i][j] * data->tau_id[i];
+        projected[j] = data->tau_id[j];
+    }
+    for (int i = RSS6_N_POSE; i < RSS6_N_Q; ++i) { /* row by row: vectorises over j */
+        for (int j = 0; j < RSS6_N_POSE; ++j) {
+            projected[j] += data->G[i][j] * data->tau_id[i];
         }
-        projected[j] = sum;
     }
     m6_apply_t(data->Gu_inv, projected, u_out); /* u = G_u^-T G^T tau_ID */
 }

@@ -279,15 +279,16 @@ void rss6i_rates(const rss6_model *model, rss6_data *data, const double yd[6])
     double omega_B[3], omega_dot_B[3], zero[3] = {0.0, 0.0, 0.0};
     m3_apply(data->E, &yd[3], omega_B);
     rss6i_rate_matrix_dot_times_rate(data->E, yd, omega_dot_B);
-    for (int i = 0; i < RSS6_N_Q; ++i) { /* qd = G yd */
+    for (int i = 0; i < RSS6_N_POSE; ++i) { /* qd = G yd, G's first six rows the identity */
+        data->qd[i] = yd[i];
+        data->g[i] = 0.0;
+    }
+    for (int i = RSS6_N_POSE; i < RSS6_N_Q; ++i) {
         double sum = 0.0;
         for (int j = 0; j < RSS6_N_POSE; ++j) {
             sum += data->G[i][j] * yd[j];
         }
         data->qd[i] = sum;
-    }
-    for (int i = 0; i < RSS6_N_POSE; ++i) {
-        data->g[i] = 0.0;
     }
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
         const int row = RSS6_Q_LEG(leg, 0);
