@@ -407,6 +407,9 @@ class Rss6PlantSim:
             motor = mx64.MotorConstants(**{**motor.__dict__, "coulomb_friction_Nm": 0.0,
                                            "viscous_friction_Nms": 0.0})
         self.motor = motor
+        # the torque outputs' constants (properties of MotorConstants), looked up once
+        self._shaft_rotor_inertia_kgm2 = motor.reflected_inertia_kgm2 if rotor_inertia else 0.0
+        self._torque_per_current_Nm_per_A = motor.torque_per_current_Nm_per_A
         self.servo = mx64.ServoConstants.from_robot(robot)
         self._servo_bank = mx64.ServoBank(motor, self.servo, self.stiction_speed)
         self.core = ControllerCore(robot)
@@ -898,7 +901,7 @@ class Rss6PlantSim:
         values = self._values
         rate, current = self._servo_state()
         values["joint_angle"] = self._crank_angle.tolist()
-        reflected = self.motor.reflected_inertia_kgm2 if self.rotor_inertia else 0.0
+        reflected = self._shaft_rotor_inertia_kgm2
         acceleration = self._crank_acceleration().tolist()
         if self.drive == "servo":            # the connector's torque a − d·ω, less J·θ̈
             values["joint_torque"] = [offset - damping * w - reflected * a for
@@ -910,7 +913,7 @@ class Rss6PlantSim:
                                 - self.spring_damping * self._crank_rate).tolist()
             values["joint_torque"] = [torque - reflected * a
                                       for torque, a in zip(connector_torque, acceleration)]
-        torque_per_current = self.motor.torque_per_current_Nm_per_A
+        torque_per_current = self._torque_per_current_Nm_per_A
         values["motor_torque"] = [torque_per_current * i for i in current]
 
     def _load_outputs(self) -> None:
