@@ -216,7 +216,8 @@ def _apply_inputs(binding: _Binding, t_s: float) -> None:
     if binding.input_group is None:
         return
     for source in binding.sources:
-        source.refresh_outputs()
+        if source.outputs_stale:
+            source.refresh_outputs()
     values = _input_values(binding, t_s)
     if values != binding.input_values:
         started = wallclock.perf_counter()

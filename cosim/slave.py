@@ -61,7 +61,7 @@ class VariableGroup:
                 self.value_references[kind] = refs
                 start += len(refs)
 
-        self.fmi_arrays: dict[str, tuple] | None = None  # FmuSlave's ctypes arrays
+        self.fmi_arrays: dict[str, list] | None = None  # FmuSlave's ctypes arrays
 
     def __len__(self) -> int:
         return len(self.names)
@@ -286,7 +286,7 @@ class FmuSlave(Slave):
     def get(self, group):
         component, native = self._fmu.component, self._native
         values: list = []
-        for kind, entry in self._arrays(group).items():
+        for kind, entry in (group.fmi_arrays or self._arrays(group)).items():
             refs, n, buffer, _ = entry
             status = native[_GET[kind]](component, refs, n, buffer)
             if status > _FMI2_WARNING:
@@ -302,7 +302,7 @@ class FmuSlave(Slave):
         """Write `values`; a type whose values equal those its last `set` sent is skipped
         (an FMU input keeps its value), so a group that changed in one type costs one call."""
         component, native = self._fmu.component, self._native
-        for kind, entry in self._arrays(group).items():
+        for kind, entry in (group.fmi_arrays or self._arrays(group)).items():
             refs, n, buffer, sent = entry
             part = values[group.slices[kind]]
             if kind == "Boolean":
