@@ -110,7 +110,9 @@ def measure(args) -> dict:
     Each time is the fastest of ``REPEATS`` interleaved runs (one with ``--quick``).
     ``ratio`` and ``realtime_factor`` are wall-clock figures; on a machine shared with
     other jobs the CPU figures and ``load_average_1min`` say how much of the wall time was
-    this benchmark's.
+    this benchmark's. ``cpu_ratio_paired_median`` is the median over the interleaved pairs
+    of each pair's CPU ratio: the fastest runs of the two kinds may come from different
+    load phases, a pair's two runs are adjacent in time.
     """
     robot = load_robot()
     core = ControllerCore(robot)
@@ -144,6 +146,8 @@ def measure(args) -> dict:
         "fmu_step_cpu_us": fmu_cpu_s * 1e6,
         "standalone_step_cpu_us": standalone_cpu_s * 1e6,
         "cpu_ratio": fmu_cpu_s / standalone_cpu_s,
+        "cpu_ratio_paired_median": float(np.median(
+            [fmu[1] / standalone[1] for fmu, standalone in zip(fmu_runs, standalone_runs)])),
         "load_average_1min": os.getloadavg()[0],
         "same_final_pose": same_motion,
         **{f"{key}_at_2rad_s": value for key, value in torque_mismatch(robot, truth).items()},
