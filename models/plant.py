@@ -425,7 +425,7 @@ class Rss6PlantSim:
         self._servo_values: tuple[list, list] | None = None   # rates and currents, per state
         self.current_noise_A = float(robot["plant.current_noise_A"])
         self.noise_seed = int(robot["plant.noise_seed"])
-        self._current_noise_A = [0.0] * N_LEGS
+        self._current_noise_sample_A = [0.0] * N_LEGS   # this state's draw, one per servo
         self.time_s = 0.0
         self._mbs = None
         self._stepper = None
@@ -869,7 +869,7 @@ class Rss6PlantSim:
         self._stale = set(_OUTPUT_GROUPS)
         self._servo_values = None
         if self.current_noise_A > 0.0:
-            self._current_noise_A = self._noise_rng.normal(
+            self._current_noise_sample_A = self._noise_rng.normal(
                 0.0, self.current_noise_A, N_LEGS).tolist()
 
     def _servo_state(self) -> tuple[list, list]:
@@ -891,7 +891,7 @@ class Rss6PlantSim:
          values["dxl_current"]) = mx64.status_registers(rate, current, self.motor, self.servo)
         if self.current_noise_A > 0.0:    # the sensed current, noise added before quantisation
             values["dxl_current"] = mx64.current_register(
-                np.add(current, self._current_noise_A), self.servo).tolist()
+                np.add(current, self._current_noise_sample_A), self.servo).tolist()
 
     def _platform_outputs(self) -> None:
         self._values["pose"], self._values["twist"] = self._platform_state()
