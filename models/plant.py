@@ -379,6 +379,8 @@ class Rss6PlantSim:
 
     Variables: ``INPUTS`` and ``OUTPUTS`` (FMI names, e.g. ``pose[3]`` or the whole
     ``pose``); ``ext_body`` numbering: 0 none, 1 platform, 2..7 cranks, 8..13 rods.
+    The current register's sense noise comes from the robot's ``plant.current_noise_A``
+    (standard deviation, A; 0 = off) and ``plant.noise_seed`` (docs/plant.md).
     """
 
     def __init__(self, robot: RobotParams, substeps: int = 1, drive: str = "servo",
