@@ -141,12 +141,14 @@ def test_collision_stop_yields_while_the_force_lasts_then_holds_and_recovers_smo
     # resume_time recovers to the pose held before the stop without a jump, then tracks.
     onset, width, force = 1.2, 0.03, np.array([10.0, 0.0, 0.0])
     pulse = lambda t: force if onset <= t < onset + width else NO_FORCE
-    outputs = run(CascadeController(ROBOT, kind="circle"), pulse, 2.4, plant=SpringServoPlant())
+    outputs = run(CascadeController(ROBOT, kind="circle"), pulse, 3.0, plant=SpringServoPlant())
     mode = modes(outputs)
     k_stop = first(outputs, Mode.COLLISION_STOP)
     k_recover = k_stop + first(outputs[k_stop:], Mode.RECOVERING)
     k_resume = k_recover + first(outputs[k_recover:], Mode.TRACKING)
     assert k_stop < k_recover < k_resume
+    # the resume is not taken for another collision (a command step would set one off)
+    assert np.all(mode[k_resume:] == Mode.TRACKING)
     assert np.all(mode[k_stop:k_recover] == Mode.COLLISION_STOP)
     hold = outputs[k_stop - 1]["pose_cmd"]
     k_gone = int(round((onset + width) / PERIOD_S)) + 2   # force off, measured one period late
@@ -160,7 +162,11 @@ def test_collision_stop_yields_while_the_force_lasts_then_holds_and_recovers_smo
     steps = [np.linalg.norm(outputs[k]["pose_cmd"][:3] - outputs[k - 1]["pose_cmd"][:3])
              for k in range(k_gone + 10, len(outputs))]
     assert max(steps) < 2 * 0.025 * 2.0 * PERIOD_S   # recovery and resume: no jump
-    assert_allclose(outputs[k_resume - 1]["pose_cmd"][:3], hold[:3], atol=1e-4)
+    # recovered to the path where it was left: the command ran lead_time ahead of it
+    lead_ticks = int(round(ROBOT["controller.trajectory.lead_time"] / PERIOD_S))
+    path_at_stop = outputs[k_stop - 1 - lead_ticks]["pose_cmd"]
+    assert_allclose(outputs[k_resume - 1]["pose_cmd"][:3], path_at_stop[:3],
+                    atol=ROBOT["controller.monitor.recovery_tolerance_position"])
 
 
 def test_tracking_resumes_from_rest_and_ramps_up_to_the_path_speed_over_blend_in_time():
@@ -179,9 +185,12 @@ def test_tracking_resumes_from_rest_and_ramps_up_to_the_path_speed_over_blend_in
     assert speed[k_resume:k_resume + 10].max() < 0.01 * path_speed
     assert speed[k_resume + ramp_ticks // 2] == pytest.approx(0.5 * path_speed, rel=0.05)
     assert_allclose(speed[k_resume + ramp_ticks + 5:], path_speed, rtol=0.01)
-    # the path itself is unchanged: still the circle of radius a about home
+    # the path itself is unchanged: still the circle of radius a about home, once the ramp
+    # has faded out what the recovery left within its tolerance
     radius = np.linalg.norm(position[k_resume:, :2] - HOME[:2], axis=1)
-    assert_allclose(radius, 0.025, rtol=1e-9)
+    tolerance_m = ROBOT["controller.monitor.recovery_tolerance_position"]
+    assert_allclose(radius[:ramp_ticks], 0.025, atol=tolerance_m)
+    assert_allclose(radius[ramp_ticks:], 0.025, rtol=1e-9)
 
 
 def test_persistent_force_complies_then_recovers_to_the_pose_held_before():

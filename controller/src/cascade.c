@@ -346,6 +346,7 @@ rss6_status rss6_cascade_reset(const rss6_cascade_config *config, rss6_cascade *
     rss6_monitor_reset(&cascade->monitor);
     rss6_impedance_reset(&cascade->impedance);
     const double *start = config->trajectory.start_pose;
+    memcpy(cascade->path_pose, start, sizeof cascade->path_pose);
     memcpy(cascade->hold_pose, start, sizeof cascade->hold_pose);
     memcpy(cascade->stop_pose, start, sizeof cascade->stop_pose);
     memcpy(cascade->feasible_pose, start, sizeof cascade->feasible_pose);
@@ -436,10 +437,18 @@ static void wanted_pose(const rss6_cascade_config *config, rss6_cascade *cascade
     rss6_mode mode = cascade->monitor.mode;
     static const double NO_WRENCH[6] = {0};
     if (before == RSS6_MODE_TRACKING && mode != RSS6_MODE_TRACKING) {
-        memcpy(cascade->hold_pose, cascade->feasible_pose, sizeof cascade->hold_pose);
+        /* Recovery returns to where the resumed path starts, not to the last command (that
+         * was lead_time ahead): the hand-over back to TRACKING does not step the command. */
+        memcpy(cascade->hold_pose, cascade->path_pose, sizeof cascade->hold_pose);
         memcpy(cascade->stop_pose, cascade->measured_pose, sizeof cascade->stop_pose);
     }
     if (mode == RSS6_MODE_TRACKING && before != RSS6_MODE_TRACKING) {
+        /* a recovery ends within its tolerance of hold_pose: the resume ramp fades that
+         * residual out instead of stepping the command by it */
+        for (int j = 0; j < 6; ++j) {
+            cascade->resume_residual[j] =
+                before == RSS6_MODE_RECOVERING ? cascade->impedance.deviation[j] : 0.0;
+        }
         rss6_impedance_reset(&cascade->impedance);
     }
     if (before == RSS6_MODE_COLLISION_STOP
@@ -459,17 +468,18 @@ static void wanted_pose(const rss6_cascade_config *config, rss6_cascade *cascade
         if (before != RSS6_MODE_TRACKING && ramp_s > 0.0) {
             cascade->resume_ticks = 0;
             cascade->resuming = 1;
-            cascade->resume_origin_s =
-                (double)cascade->trajectory_ticks * h - cascade->trajectory_offset_s;
+            cascade->resume_origin_s = cascade->path_time_s; /* at hold_pose */
         }
         double t = (double)cascade->trajectory_ticks * h - cascade->trajectory_offset_s;
         double sigma = 1.0, sigma_rate = 0.0;
         if (cascade->resuming) {
             double r = (double)cascade->resume_ticks * h / ramp_s;
             if (r >= 1.0) {
+                /* the ramp covered half its time; the clock goes on from there */
                 cascade->resuming = 0;
-                cascade->trajectory_offset_s += 0.5 * ramp_s; /* the ramp covered half of it */
-                t = (double)cascade->trajectory_ticks * h - cascade->trajectory_offset_s;
+                cascade->trajectory_offset_s = (double)cascade->trajectory_ticks * h
+                                               - (cascade->resume_origin_s + 0.5 * ramp_s);
+                t = cascade->resume_origin_s + 0.5 * ramp_s;
             } else {
                 sigma = r * r * r * (10.0 + r * (-15.0 + 6.0 * r));
                 sigma_rate = 30.0 * r * r * (1.0 - r) * (1.0 - r) / ramp_s;
@@ -480,11 +490,15 @@ static void wanted_pose(const rss6_cascade_config *config, rss6_cascade *cascade
         double ref_pose[6], ref_rate[6], ref_acc[6];
         rss6_trajectory_eval(&config->trajectory, t + sigma * config->lead_s, pose, ref_rate,
                              ref_acc);
+        double fade = cascade->resuming ? 1.0 - sigma : 0.0; /* of the resume residual */
         for (int j = 0; j < 6; ++j) {
+            pose[j] += fade * cascade->resume_residual[j];
             rate[j] = sigma * ref_rate[j];
             acc[j] = sigma * sigma * ref_acc[j] + sigma_rate * ref_rate[j];
         }
         rss6_trajectory_eval(&config->trajectory, t, ref_pose, ref_rate, ref_acc);
+        cascade->path_time_s = t;
+        memcpy(cascade->path_pose, ref_pose, sizeof cascade->path_pose);
         for (int j = 0; j < 6; ++j) {
             cascade->model_acc[j] = sigma * sigma * ref_acc[j] + sigma_rate * ref_rate[j];
         }

@@ -69,7 +69,10 @@ typedef struct rss6_cascade {
     int resuming;                   /* 1 while the clock ramps up after a stop */
     long resume_ticks;              /* periods since tracking resumed */
     double resume_origin_s;         /* trajectory time at the resume */
-    double hold_pose[6];            /* y_hold: the pose commanded before leaving TRACKING */
+    double resume_residual[6];      /* recovery's deviation left at the resume, faded out */
+    double path_time_s;             /* trajectory time of the last TRACKING period */
+    double path_pose[6];            /* the path at path_time_s (no lead): a resume starts here */
+    double hold_pose[6];            /* y_hold: path_pose when TRACKING was left */
     double stop_pose[6];            /* held in COLLISION_STOP: the measured pose at the stop */
     double feasible_pose[6];        /* last pose that passed rss6_check_pose */
     double goal_rad[6];             /* last goal crank angles */
