@@ -10,7 +10,8 @@ BUS_HEADERS := $(wildcard fmus/bus/*.h)
 DXL_CODEC_LIB := $(BUILD)/lib/libdxl_protocol1.so
 DXL_BENCH := $(BUILD)/bin/dxl_bench_codec
 
-$(BUS_GEN)/bus_variables.h: fmus/bus/make_model_description.py models/robot.toml \
+$(BUS_GEN)/bus_variables.h: fmus/bus/make_model_description.py \
+                            fmus/common/fmi2_model_description.py models/robot.toml \
                             models/params.py | $(STAMP)
 	$(PYTHON) fmus/bus/make_model_description.py --robot models/robot.toml \
 	    --xml $(BUS_GEN)/modelDescription.xml --header $@

@@ -6,7 +6,8 @@ CASCADE_FMU_GENERATED := $(FMU_BUILD)/CascadeController_generated
 CASCADE_FMU_SOURCES := fmus/controller/cascade_fmu.c $(CONTROLLER_CORE_SRC)
 
 $(CASCADE_FMU_GENERATED)/modelDescription.xml $(CASCADE_FMU_GENERATED)/cascade_fmu_generated.h &: \
-        fmus/controller/generate.py models/robot.toml models/params.py controller/cascade.py \
+        fmus/controller/generate.py fmus/common/fmi2_model_description.py models/robot.toml \
+        models/params.py controller/cascade.py \
         $(CONTROLLER_LIB) | $(STAMP)
 	$(PYTHON) fmus/controller/generate.py --out $(CASCADE_FMU_GENERATED)
 

@@ -20,8 +20,11 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "common"))
 
 from controller.cascade import settings_from_robot, settings_table  # noqa: E402
+from fmi2_model_description import (element_names, model_description as document,  # noqa: E402
+                                    scalar_variable)
 from models.params import load_robot  # noqa: E402
 
 SETTINGS_VR = 1000
@@ -60,39 +63,18 @@ STRING_PARAMETERS = [
     ("controller.trajectory.waypoint_file", 2, "WAYPOINT_FILE",
      "CSV of waypoints t,x,y,z,roll,pitch,yaw (s, m, rad) for kind waypoints"),
 ]
-# unit -> base-unit exponents (and factor)
-UNITS = {
-    "1": {}, "m": {"m": 1}, "rad": {"rad": 1}, "deg": {"rad": 1, "factor": 0.017453292519943295},
-    "rad/s": {"rad": 1, "s": -1}, "s": {"s": 1}, "A": {"A": 1}, "kg": {"kg": 1},
-    "kg.m2": {"kg": 1, "m": 2}, "m/s2": {"m": 1, "s": -2}, "N": {"kg": 1, "m": 1, "s": -2},
-    "N.m": {"kg": 1, "m": 2, "s": -2}, "N.m/A": {"kg": 1, "m": 2, "s": -2, "A": -1},
-    "N.s/m": {"kg": 1, "s": -1}, "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
-    "N/m": {"kg": 1, "s": -2}, "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-    "V": {"kg": 1, "m": 2, "s": -3, "A": -1}, "Ohm": {"kg": 1, "m": 2, "s": -3, "A": -2},
-}
 
 
-def _element_names(name: str, count: int) -> list[str]:
-    return [name] if count == 1 else [f"{name}[{k + 1}]" for k in range(count)]
-
-
-def _scalar(name, vr, causality, variability, description, type_xml, initial=None):
-    initial_attr = f' initial="{initial}"' if initial else ""
-    return (f'    <ScalarVariable name={quoteattr(name)} valueReference="{vr}" '
-            f'causality="{causality}" variability="{variability}"{initial_attr}\n'
-            f'                    description={quoteattr(description)}>\n'
-            f'      {type_xml}\n    </ScalarVariable>')
-
-
-def model_variables(robot) -> tuple[list[str], list[int]]:
-    """ScalarVariable elements and the 1-based indices of the outputs."""
-    variables, outputs = [], []
+def model_variables(robot) -> tuple[list[str], list[int], list[str]]:
+    """ScalarVariable elements, the 1-based indices of the outputs and the units used."""
+    variables, outputs, units_used = [], [], []
     for name, fmi_type, causality, first_vr, count, units, description in IO_VARIABLES:
-        for k, element in enumerate(_element_names(name, count)):
+        for k, element in enumerate(element_names(name, count)):
             text = f"{description} {k + 1}" if count > 1 and "servo" in description else description
             if fmi_type == "Real":
                 type_xml = (f'<Real unit="{units[k]}" start="0"/>' if causality == "input"
                             else f'<Real unit="{units[k]}"/>')
+                units_used.append(units[k])
             elif fmi_type == "Integer":
                 type_xml = '<Integer min="0" max="4"/>'
             else:
@@ -100,75 +82,37 @@ def model_variables(robot) -> tuple[list[str], list[int]]:
             variability = "continuous" if fmi_type == "Real" else "discrete"
             if causality == "output":
                 variability = "discrete"
-            variables.append(_scalar(element, first_vr + k, causality, variability, text,
-                                     type_xml, "calculated" if causality == "output" else None))
+            variables.append(scalar_variable(element, first_vr + k, causality, variability,
+                                             text, type_xml,
+                                             "calculated" if causality == "output" else None))
             if causality == "output":
                 outputs.append(len(variables))
     defaults = settings_from_robot(robot)
     for entry in settings_table():
-        for k, element in enumerate(_element_names(entry["key"], entry["count"])):
+        for k, element in enumerate(element_names(entry["key"], entry["count"])):
             index = entry["index"] + k
             if entry["is_integer"]:
                 type_xml = f'<Integer start="{int(defaults[index])}"/>'
             else:
                 type_xml = f'<Real unit="{entry["units"][k]}" start="{float(defaults[index])!r}"/>'
-            variables.append(_scalar(element, SETTINGS_VR + index, "parameter", "fixed",
-                                     entry["description"], type_xml, "exact"))
+                units_used.append(entry["units"][k])
+            variables.append(scalar_variable(element, SETTINGS_VR + index, "parameter",
+                                             "fixed", entry["description"], type_xml,
+                                             "exact"))
     for key, vr, _, description in STRING_PARAMETERS:
         start = robot[key] if key in robot.values else ""
-        variables.append(_scalar(key, vr, "parameter", "fixed", description,
-                                 f"<String start={quoteattr(start)}/>", "exact"))
-    return variables, outputs
-
-
-def _unit_definitions() -> str:
-    lines = ["  <UnitDefinitions>"]
-    for name, base in UNITS.items():
-        attributes = " ".join(f'{k}="{v}"' for k, v in base.items())
-        inner = f"<BaseUnit {attributes}/>" if attributes else ""
-        lines.append(f'    <Unit name="{name}">{inner}</Unit>')
-    lines.append("  </UnitDefinitions>")
-    return "\n".join(lines)
+        variables.append(scalar_variable(key, vr, "parameter", "fixed", description,
+                                         f"<String start={quoteattr(start)}/>", "exact"))
+    return variables, outputs, units_used
 
 
 def model_description(robot, guid: str) -> str:
-    variables, outputs = model_variables(robot)
-    unknowns = "\n".join(f'      <Unknown index="{i}" dependencies=""/>' for i in outputs)
-    return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription
-  fmiVersion="2.0"
-  modelName="CascadeController"
-  guid="{guid}"
-  description="Three-layer cascaded controller of the rss6 6-RSS robot: force monitor, impedance layer, feasibility, IK"
-  generationTool="rss6 fmus/controller/generate.py from models/robot.toml"
-  variableNamingConvention="structured"
-  numberOfEventIndicators="0">
-
-  <CoSimulation
-    modelIdentifier="CascadeController"
-    canHandleVariableCommunicationStepSize="true"
-    canNotUseMemoryManagementFunctions="true"
-    canGetAndSetFMUstate="false"
-    canSerializeFMUstate="false"/>
-
-{_unit_definitions()}
-
-  <DefaultExperiment startTime="0" stopTime="1" stepSize="{robot['bus.control_period_s']!r}"/>
-
-  <ModelVariables>
-{chr(10).join(variables)}
-  </ModelVariables>
-
-  <ModelStructure>
-    <Outputs>
-{unknowns}
-    </Outputs>
-    <InitialUnknowns>
-{unknowns}
-    </InitialUnknowns>
-  </ModelStructure>
-</fmiModelDescription>
-"""
+    variables, outputs, units = model_variables(robot)
+    return document(
+        "CascadeController", guid,
+        "Three-layer cascaded controller of the rss6 6-RSS robot: force monitor, impedance "
+        "layer, feasibility, IK", "fmus/controller/generate.py from models/robot.toml",
+        robot["bus.control_period_s"], units, variables, outputs)
 
 
 def c_header(robot, guid: str) -> str:
