@@ -1,13 +1,17 @@
 """Controller core kinematics against an independent forward chain written from
 docs/conventions.md: closed-form IK, a numerical forward kinematics, G and g by finite
 differences, the core's own forward kinematics."""
+import re
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from controller.core import UnreachablePose
+from controller.core import (ControllerCore, ControllerCoreError, JointLimitViolation,
+                             UnreachablePose)
+from models.params import load_robot
 
 ROTATION_SPAN_RAD = 0.05
 
@@ -135,3 +139,52 @@ def test_check_pose_reports_the_scaled_condition(robot, core):
     scaled = G[6::3].copy()
     scaled[:, 3:] /= robot["geometry.characteristic_length"]
     assert_allclose(core.check_pose(pose), np.linalg.cond(scaled), rtol=1e-12)
+
+
+@pytest.mark.parametrize("branch", [
+    {"geometry.elbow": 1},
+    {"geometry.elbow": -1, "limits.elbow_angle_deg": [-165.0, -15.0],  # the mirrored knees
+     "limits.crank_angle_deg": [-179.0, 179.0], "limits.platform_joint_cone_deg": 90.0},
+])
+def test_limit_check_on_sines_and_cosines_decides_as_the_angles(branch):
+    """check_pose tests the elbow and tilt limits on cos theta2 and sin theta3; with a limit at
+    the sample's 5 % or 95 % quantile (about a quarter of the poses outside) it names the same
+    first violation as the angles of rss6_ik do."""
+    robot = load_robot(overrides=branch)
+    core = ControllerCore(robot)
+    poses = [pose for pose in workspace_poses(robot, 400, seed=7)
+             if _feasible(core, pose)]
+    angles = np.array([core.ik(pose, check_limits=False) for pose in poses])
+    elbow_rad, tilt_rad = angles[:, 7::3], angles[:, 8::3]
+    for elbow_span, tilt_span in (([np.quantile(elbow_rad, 0.05), np.pi], [-0.6, 0.6]),
+                                  ([-np.pi, np.quantile(elbow_rad, 0.95)], [-0.6, 0.6]),
+                                  ([-np.pi, np.pi], [np.quantile(tilt_rad, 0.05), 0.6]),
+                                  ([-np.pi, np.pi], [-0.6, np.quantile(tilt_rad, 0.95)])):
+        tight = ControllerCore(load_robot(overrides={
+            **branch, "limits.elbow_angle_deg": list(np.degrees(elbow_span)),
+            "limits.rod_tilt_deg": list(np.degrees(tilt_span))}))
+        outcomes = set()
+        for pose, theta2, theta3 in zip(poses, elbow_rad, tilt_rad):
+            expected = None
+            for leg in range(6):  # crank and cone hold: the pose is feasible by default
+                if not elbow_span[0] <= theta2[leg] <= elbow_span[1]:
+                    expected = f"leg {leg + 1} (elbow angle theta2)"
+                elif not tilt_span[0] <= theta3[leg] <= tilt_span[1]:
+                    expected = f"leg {leg + 1} (rod tilt theta3)"
+                if expected is not None:
+                    break
+            outcomes.add(expected is None)
+            if expected is None:
+                tight.check_pose(pose)
+            else:
+                with pytest.raises(JointLimitViolation, match=re.escape(expected)):
+                    tight.check_pose(pose)
+        assert outcomes == {True, False}
+
+
+def _feasible(core, pose):
+    try:
+        core.check_pose(pose)
+    except ControllerCoreError:
+        return False
+    return True

@@ -100,8 +100,8 @@ int rss6i_inverse6(const double a[6][6], double inverse[6][6]);
 /* 2-norm condition number by one-sided Jacobi SVD; +Inf if a singular value is zero. */
 double rss6i_cond6(const double a[6][6]);
 
-/* Fill data->pose, R_BP, E, anchors_B, q and legs (no joint-limit check); UNREACHABLE names
- * the leg and joint. */
+/* Fill data->pose, R_BP, E, anchors_B, q[0:6] and legs (no angles, no joint-limit check);
+ * UNREACHABLE names the leg and joint. */
 rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double y[6]);
 /* G from data->legs, E and anchors_B (set by rss6i_pose_ik); G_u^-1 into data->Gu_inv. */
 rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data);

@@ -194,18 +194,18 @@ static void pose_frames(const rss6_model *model, rss6_data *data)
 rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double y[6])
 {
     rss6_status status = pose_trig(model, data, y);
-    if (status != RSS6_OK) {
-        return status;
+    if (status == RSS6_OK) {
+        pose_frames(model, data);
     }
-    pose_frames(model, data);
-    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) { /* the legs' angles in q */
-        const rss6_leg_frame *frame = &data->legs[leg];
-        double *theta = &data->q[RSS6_Q_LEG(leg, 0)];
-        theta[0] = crank_angle(frame);
-        theta[1] = atan2(frame->s2, frame->c2);
-        theta[2] = asin(frame->s3);
+    return status;
+}
+
+/* theta1 of every leg into q (after pose_trig): the angle the crank limit and the goal read. */
+static void crank_angles(rss6_data *data)
+{
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        data->q[RSS6_Q_LEG(leg, RSS6_JOINT_CRANK)] = crank_angle(&data->legs[leg]);
     }
-    return RSS6_OK;
 }
 
 static int outside(double value, const double limits[2])
@@ -213,22 +213,46 @@ static int outside(double value, const double limits[2])
     return value < limits[0] || value > limits[1];
 }
 
-/* Joint limits and platform-joint cone at data->q; names the first violation. */
+/* The elbow and tilt limits and the cone as thresholds on sines and cosines, so that the
+ * check needs no atan2 or asin. theta3 = asin s3 and the tilt limits lie in (-pi/2, pi/2)
+ * (rss6_model_check), where sin is increasing: theta3 < lo iff s3 < sin lo. theta2 =
+ * atan2(s2, c2) = elbow acos c2 (sign s2 = elbow), so theta2 lies in [lo, hi] iff acos c2 lies
+ * in [a, b] = [lo, hi] (elbow +1) or [-hi, -lo] (elbow -1), and acos is decreasing on [-1, 1]:
+ * acos c2 < a iff c2 > cos a for a in [0, pi] (never for a <= 0, always for a > pi), acos c2 > b
+ * iff c2 < cos b for b in [0, pi] (always for b < 0, never for b >= pi). Decisions equal the
+ * angles' except within rounding of a limit (the thresholds' and acos/asin's last bits). */
+static void limit_thresholds(const rss6_model *model, rss6_data *data)
+{
+    const double *elbow_rad = model->elbow_angle_limits_rad;
+    double low = model->elbow > 0 ? elbow_rad[0] : -elbow_rad[1];
+    double high = model->elbow > 0 ? elbow_rad[1] : -elbow_rad[0];
+    data->limit_elbow_cos[0] = low <= 0.0 ? HUGE_VAL : low > RSS6_PI ? -HUGE_VAL : cos(low);
+    data->limit_elbow_cos[1] = high >= RSS6_PI ? -HUGE_VAL : high < 0.0 ? HUGE_VAL : cos(high);
+    data->limit_tilt_sin[0] = sin(model->rod_tilt_limits_rad[0]);
+    data->limit_tilt_sin[1] = sin(model->rod_tilt_limits_rad[1]);
+    data->limit_cone_cos = cos(model->platform_joint_cone_rad);
+    data->limit_thresholds_valid = data->model_checked; /* kept only for a constant model */
+}
+
+/* Joint limits and platform-joint cone after pose_trig, pose_frames and crank_angles; names
+ * the first violation. */
 static rss6_status check_limits(const rss6_model *model, rss6_data *data)
 {
+    if (!data->limit_thresholds_valid) {
+        limit_thresholds(model, data);
+    }
     const double (*R)[3] = data->R_BP;
     double normal_B[3] = {R[0][2], R[1][2], R[2][2]};
-    double cos_cone = cos(model->platform_joint_cone_rad);
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        const double *theta = &data->q[RSS6_Q_LEG(leg, 0)];
+        const rss6_leg_frame *frame = &data->legs[leg];
         int joint = -1;
-        if (outside(theta[0], model->crank_angle_limits_rad)) {
+        if (outside(data->q[RSS6_Q_LEG(leg, RSS6_JOINT_CRANK)], model->crank_angle_limits_rad)) {
             joint = RSS6_JOINT_CRANK;
-        } else if (outside(theta[1], model->elbow_angle_limits_rad)) {
+        } else if (frame->c2 > data->limit_elbow_cos[0] || frame->c2 < data->limit_elbow_cos[1]) {
             joint = RSS6_JOINT_ELBOW;
-        } else if (outside(theta[2], model->rod_tilt_limits_rad)) {
+        } else if (outside(frame->s3, data->limit_tilt_sin)) {
             joint = RSS6_JOINT_TILT;
-        } else if (v3_dot(data->legs[leg].d, normal_B) < cos_cone) {
+        } else if (v3_dot(frame->d, normal_B) < data->limit_cone_cos) {
             joint = RSS6_JOINT_PLATFORM_CONE;
         }
         if (joint >= 0) {
@@ -362,6 +386,12 @@ rss6_status rss6_ik(const rss6_model *model, rss6_data *data, const double y[6],
     if (status != RSS6_OK) {
         return status;
     }
+    crank_angles(data);
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) { /* and theta2, theta3: all of gamma(y) */
+        const rss6_leg_frame *frame = &data->legs[leg];
+        data->q[RSS6_Q_LEG(leg, RSS6_JOINT_ELBOW)] = atan2(frame->s2, frame->c2);
+        data->q[RSS6_Q_LEG(leg, RSS6_JOINT_TILT)] = asin(frame->s3);
+    }
     status = check_limits(model, data);
     for (int i = 0; i < RSS6_N_Q; ++i) {
         q_out[i] = data->q[i];
@@ -406,6 +436,7 @@ rss6_status rss6_check_pose(const rss6_model *model, rss6_data *data, const doub
     if (status != RSS6_OK) {
         return status;
     }
+    crank_angles(data);
     rss6_status limits = check_limits(model, data);
     int fail_leg = data->fail_leg, fail_joint = data->fail_joint;
     status = rss6i_jacobian(model, data);

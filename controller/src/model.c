@@ -132,6 +132,7 @@ void rss6_data_init(rss6_data *data)
     data->fk_chord_steps_ok = 0;
     data->condition_bound_ok = 0;
     data->model_checked = 0;
+    data->limit_thresholds_valid = 0;
     rss6i_set_failure(data, -1, -1);
 }
 

@@ -76,10 +76,11 @@ typedef struct rss6_data {
     double E[3][3];                         /* rate matrix at pose[]: omega_B = E rpy_dot */
     double anchors_B[RSS6_N_LEGS][3];       /* R_BP a_i: platform anchors about the platform
                                              * origin, B components, at pose[] */
-    double q[RSS6_N_Q];                     /* gamma(y) after an IK (rss6_ik, check_pose,
-                                             * loop_jacobian, expected_torques); the FK sets
-                                             * q[0:6] only (G, rates and RNEA need the legs'
-                                             * frames, not their angles) */
+    double q[RSS6_N_Q];                     /* gamma(y) after rss6_ik; check_pose sets q[0:6]
+                                             * and the crank angles, the other IKs (FK,
+                                             * loop_jacobian, expected_torques) q[0:6] only
+                                             * (G, rates and RNEA need the legs' frames, not
+                                             * their angles) */
     rss6_leg_frame legs[RSS6_N_LEGS];       /* joint frames at q */
     double qd[RSS6_N_Q];
     double qdd[RSS6_N_Q];
@@ -112,6 +113,10 @@ typedef struct rss6_data {
     int model_checked;                      /* 1: the caller passes one model, checked once
                                              * and constant (the cascade's config); the
                                              * per-call rss6_model_check is skipped */
+    double limit_elbow_cos[2];              /* the elbow and tilt limits and the cone as */
+    double limit_tilt_sin[2];               /* thresholds on cos theta2, sin theta3 and */
+    double limit_cone_cos;                  /* d . platform normal (the limit check's) */
+    int limit_thresholds_valid;             /* 1: computed and kept (model_checked only) */
 } rss6_data;
 
 /* RSS6_OK if every constant is finite and physical (positive lengths and masses, ordered
