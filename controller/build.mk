@@ -5,7 +5,9 @@
 CONTROLLER_INCLUDE := controller/include
 # -O3 after CFLAGS_C99's -O2 (portable: no -march, no -ffast-math, so NaN checks hold and
 # results equal -O2's bit for bit): 19 % fewer instructions per control period (callgrind).
-CONTROLLER_OPTIMISATION := -O3
+# -fno-math-errno: sqrt does not set errno (the core never reads it; results, NaN and Inf
+# unchanged), so the IK's loop over the legs, which takes sqrt, vectorises (SSE2).
+CONTROLLER_OPTIMISATION := -O3 -fno-math-errno
 CONTROLLER_CORE_SRC := $(sort $(wildcard controller/src/*.c))
 CONTROLLER_HEADERS := $(wildcard $(CONTROLLER_INCLUDE)/rss6/*.h)
 CONTROLLER_LIB := $(BUILD)/lib/librss6ctl.so

@@ -4,7 +4,7 @@
 
 /* f = m (a_com - g) and n = I alpha + omega x I omega of one body, given I omega and
  * I alpha (B components, I about the COM). */
-static void body_wrench(const rss6_model *model, double mass, const double acc_com_B[3],
+static inline void body_wrench(const rss6_model *model, double mass, const double acc_com_B[3],
                         const double omega_B[3], const double inertia_omega_B[3],
                         const double inertia_alpha_B[3], double force_B[3], double moment_B[3])
 {
@@ -19,7 +19,7 @@ static void body_wrench(const rss6_model *model, double mass, const double acc_c
 }
 
 /* out = (I_t 1 + (I_a - I_t) d d^T) v: a body symmetric about the unit axis d. */
-static void axial_inertia_apply(double axial, double transverse, const double d[3],
+static inline void axial_inertia_apply(double axial, double transverse, const double d[3],
                                 const double v[3], double out[3])
 {
     double along = (axial - transverse) * v3_dot(d, v);
@@ -71,61 +71,79 @@ static void platform_rnea(const rss6_model *model, const double R_BP[3][3],
     m3_apply_t(E, moment, &tau[3]);
 }
 
-/* One leg: crank (theta1), massless elbow body (theta2), rod (theta3). */
-static void leg_rnea(const rss6_model *model, const rss6_leg_frame *geom, const double thetad[3],
-                     const double thetadd[3], double tau[3])
+/* Every leg: crank (theta1), massless elbow body (theta2), rod (theta3); joint rates,
+ * accelerations and torques leg-indexed ([joint][leg]), all legs in one loop that vectorises
+ * (restrict: no argument aliases another). */
+static void legs_rnea(const rss6_model *restrict model, const rss6_leg_frames *restrict frames,
+                      const double thetad[restrict 3][RSS6_N_LEGS],
+                      const double thetadd[restrict 3][RSS6_N_LEGS],
+                      double tau[restrict 3][RSS6_N_LEGS])
 {
-    rss6i_leg_motion motion;
-    rss6i_leg_motion_eval(model, geom, thetad, thetadd, &motion);
-
-    /* rod: COM at c + com_along d, inertia axial along d, transverse about any normal */
-    double rod_com[3], acc_rod[3], tangential[3], centripetal[3], inertia_omega[3];
-    double inertia_alpha[3], rod_force[3], rod_moment[3], lever[3], tip_moment[3];
-    v3_scale(model->rod_com_along_m, geom->d, rod_com);
-    v3_cross(motion.alpha_rod, rod_com, tangential);
-    v3_centripetal(motion.omega_rod, rod_com, centripetal);
-    for (int k = 0; k < 3; ++k) {
-        acc_rod[k] = motion.acc_tip[k] + tangential[k] + centripetal[k];
-    }
-    axial_inertia_apply(model->rod_inertia_axial_kgm2, model->rod_inertia_transverse_kgm2,
-                        geom->d, motion.omega_rod, inertia_omega);
-    axial_inertia_apply(model->rod_inertia_axial_kgm2, model->rod_inertia_transverse_kgm2,
-                        geom->d, motion.alpha_rod, inertia_alpha);
-    body_wrench(model, model->rod_mass_kg, acc_rod, motion.omega_rod, inertia_omega,
-                inertia_alpha, rod_force, rod_moment);
-    v3_cross(rod_com, rod_force, lever);
-    for (int k = 0; k < 3; ++k) {
-        tip_moment[k] = rod_moment[k] + lever[k]; /* about the crank tip */
-    }
-    tau[2] = v3_dot(geom->n3, tip_moment);
-    tau[1] = v3_dot(geom->axis, tip_moment);
-
-    /* crank: turns about the fixed axis a = -y_m, principal axes [e1, y_m, n1], COM at
-     * c e1 (normal to a). Its Newton-Euler moment about the motor point, along a, is
-     * a . (I alpha + omega x I omega + c e1 x m (a_com - g)) = thetadd1 (I_y + m c^2)
-     * - m c a . (e1 x g): a . (omega x I omega) = 0 for omega along the principal axis a, and
-     * the centripetal force passes through the axis. The rod's force and moment act at the
-     * tip l1 e1. */
     double c = model->crank_com_along_m, mass = model->crank_mass_kg;
-    double crank_B[3], tip_lever[3], e1_cross_g[3];
-    v3_scale(model->crank_length_m, geom->e1, crank_B);
-    v3_cross(crank_B, rod_force, tip_lever);
-    v3_cross(geom->e1, model->gravity_B_mps2, e1_cross_g);
-    tau[0] = thetadd[0] * (model->crank_inertia_kgm2[1] + mass * c * c
-                           + model->rotor_inertia_reflected_kgm2)
-             - mass * c * v3_dot(geom->axis, e1_cross_g)
-             + v3_dot(geom->axis, tip_lever) + v3_dot(geom->axis, tip_moment);
+    double crank_inertia = model->crank_inertia_kgm2[1] + mass * c * c
+                           + model->rotor_inertia_reflected_kgm2;
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        double rates[3] = {thetad[0][leg], thetad[1][leg], thetad[2][leg]};
+        double accelerations[3] = {thetadd[0][leg], thetadd[1][leg], thetadd[2][leg]};
+        double omega_rod[3], alpha_rod[3], acc_tip[3], axis[3], n3[3], e1[3], d[3];
+        rss6i_leg_motion(frames, leg, model->crank_length_m, rates, accelerations, omega_rod,
+                         alpha_rod, acc_tip);
+        rss6i_leg_vector(frames->axis, leg, axis);
+        rss6i_leg_vector(frames->n3, leg, n3);
+        rss6i_leg_vector(frames->e1, leg, e1);
+        rss6i_leg_vector(frames->d, leg, d);
+
+        /* rod: COM at c + com_along d, inertia axial along d, transverse about any normal */
+        double rod_com[3], acc_rod[3], tangential[3], centripetal[3], inertia_omega[3];
+        double inertia_alpha[3], rod_force[3], rod_moment[3], lever[3], tip_moment[3];
+        v3_scale(model->rod_com_along_m, d, rod_com);
+        v3_cross(alpha_rod, rod_com, tangential);
+        v3_centripetal(omega_rod, rod_com, centripetal);
+        for (int k = 0; k < 3; ++k) {
+            acc_rod[k] = acc_tip[k] + tangential[k] + centripetal[k];
+        }
+        axial_inertia_apply(model->rod_inertia_axial_kgm2, model->rod_inertia_transverse_kgm2,
+                            d, omega_rod, inertia_omega);
+        axial_inertia_apply(model->rod_inertia_axial_kgm2, model->rod_inertia_transverse_kgm2,
+                            d, alpha_rod, inertia_alpha);
+        body_wrench(model, model->rod_mass_kg, acc_rod, omega_rod, inertia_omega, inertia_alpha,
+                    rod_force, rod_moment);
+        v3_cross(rod_com, rod_force, lever);
+        for (int k = 0; k < 3; ++k) {
+            tip_moment[k] = rod_moment[k] + lever[k]; /* about the crank tip */
+        }
+        tau[2][leg] = v3_dot(n3, tip_moment);
+        tau[1][leg] = v3_dot(axis, tip_moment);
+
+        /* crank: turns about the fixed axis a = -y_m, principal axes [e1, y_m, n1], COM at
+         * c e1 (normal to a). Its Newton-Euler moment about the motor point, along a, is
+         * a . (I alpha + omega x I omega + c e1 x m (a_com - g)) = thetadd1 (I_y + m c^2)
+         * - m c a . (e1 x g): a . (omega x I omega) = 0 for omega along the principal axis a,
+         * and the centripetal force passes through the axis. The rod's force and moment act
+         * at the tip l1 e1. */
+        double crank_B[3], tip_lever[3], e1_cross_g[3];
+        v3_scale(model->crank_length_m, e1, crank_B);
+        v3_cross(crank_B, rod_force, tip_lever);
+        v3_cross(e1, model->gravity_B_mps2, e1_cross_g);
+        tau[0][leg] = accelerations[0] * crank_inertia - mass * c * v3_dot(axis, e1_cross_g)
+                      + v3_dot(axis, tip_lever) + v3_dot(axis, tip_moment);
+    }
 }
 
 /* RNEA with the platform's R_BP and E and the legs' joint frames at q already evaluated. */
 static void rnea(const rss6_model *model, const double R_BP[3][3], const double E[3][3],
-                 const rss6_leg_frame legs[RSS6_N_LEGS], const double qd[24],
-                 const double qdd[24], double tau[24])
+                 const rss6_leg_frames *legs, const double qd[24], const double qdd[24],
+                 double tau[24])
 {
     platform_rnea(model, R_BP, E, qd, qdd, tau);
+    double thetad[3][RSS6_N_LEGS], thetadd[3][RSS6_N_LEGS], tau_legs[3][RSS6_N_LEGS];
+    rss6i_legs_gather(qd, thetad);
+    rss6i_legs_gather(qdd, thetadd);
+    legs_rnea(model, legs, thetad, thetadd, tau_legs);
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        const int row = RSS6_Q_LEG(leg, 0);
-        leg_rnea(model, &legs[leg], &qd[row], &qdd[row], &tau[row]);
+        for (int j = 0; j < 3; ++j) {
+            tau[RSS6_Q_LEG(leg, j)] = tau_legs[j][leg];
+        }
     }
 }
 
@@ -141,11 +159,9 @@ rss6_status rss6_rnea(const rss6_model *model, rss6_data *data, const double q[2
     }
     double R_BP[3][3], E[3][3];
     rss6i_pose_matrices(q, R_BP, E);
-    rss6_leg_frame legs[RSS6_N_LEGS];
-    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        rss6i_leg_eval(model, leg, &q[RSS6_Q_LEG(leg, 0)], &legs[leg]);
-    }
-    rnea(model, R_BP, E, legs, qd, qdd, data->tau_id);
+    rss6_leg_frames legs;
+    rss6i_legs_eval(&data->model_cache, q, &legs);
+    rnea(model, R_BP, E, &legs, qd, qdd, data->tau_id);
     for (int i = 0; i < RSS6_N_Q; ++i) {
         tau_out[i] = data->tau_id[i];
     }
@@ -166,7 +182,7 @@ void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const
         }
         data->qdd[i] = sum;
     }
-    rnea(model, data->R_BP, data->E, data->legs, data->qd, data->qdd, data->tau_id);
+    rnea(model, data->R_BP, data->E, &data->legs, data->qd, data->qdd, data->tau_id);
     double projected[6];
     for (int j = 0; j < RSS6_N_POSE; ++j) {
         projected[j] = data->tau_id[j];

@@ -70,21 +70,56 @@ static inline void m6_apply_t(const double m[6][6], const double x[6], double ou
     }
 }
 
-/* Angular velocity and acceleration of a leg's rod and its crank tip acceleration. */
-typedef struct rss6i_leg_motion {
-    double omega_rod[3], alpha_rod[3];      /* rod (U-joint outer frame) */
-    double acc_tip[3];                      /* crank tip c */
-} rss6i_leg_motion;
+/* One leg's vector of rss6_leg_frames (a [component][leg] field). */
+static inline void rss6i_leg_vector(const double v[3][RSS6_N_LEGS], int leg, double out[3])
+{
+    v3_set(out, v[0][leg], v[1][leg], v[2][leg]);
+}
 
-/* Joint frame of a leg from its angles. */
-void rss6i_leg_eval(const rss6_model *model, int leg, const double theta[3], rss6_leg_frame *out);
-void rss6i_leg_motion_eval(const rss6_model *model, const rss6_leg_frame *geom,
-                           const double thetad[3], const double thetadd[3],
-                           rss6i_leg_motion *out);
+/* One leg's rod (U-joint outer frame) angular velocity omega_rod and acceleration alpha_rod
+ * and its crank tip's acceleration acc_tip from its joint rates and accelerations, inline so
+ * that loops over the legs vectorise. */
+static inline void rss6i_leg_motion(const rss6_leg_frames *frames, int leg, double crank_length_m,
+                                    const double thetad[3], const double thetadd[3],
+                                    double omega_rod[3], double alpha_rod[3], double acc_tip[3])
+{
+    double axis[3], n3[3], n1[3], e1[3], omega_elbow[3], tilt_rate[3], coriolis[3];
+    rss6i_leg_vector(frames->axis, leg, axis);
+    rss6i_leg_vector(frames->n3, leg, n3);
+    rss6i_leg_vector(frames->n1, leg, n1);
+    rss6i_leg_vector(frames->e1, leg, e1);
+    v3_scale(thetad[0] + thetad[1], axis, omega_elbow);
+    v3_scale(thetad[2], n3, tilt_rate);
+    v3_cross(omega_elbow, tilt_rate, coriolis); /* n3 turns with the elbow body */
+    /* the tip l1 e1 turns about a = -y_m: a x e1 = n1, a x (a x e1) = -e1 */
+    double tangential = crank_length_m * thetadd[0];
+    double centripetal = -crank_length_m * thetad[0] * thetad[0];
+    for (int k = 0; k < 3; ++k) {
+        omega_rod[k] = omega_elbow[k] + tilt_rate[k];
+        alpha_rod[k] = (thetadd[0] + thetadd[1]) * axis[k] + thetadd[2] * n3[k] + coriolis[k];
+        acc_tip[k] = tangential * n1[k] + centripetal * e1[k];
+    }
+}
+
+/* A leg-indexed copy of the legs' rows of a 24-vector (joint j of leg i at
+ * x[RSS6_Q_LEG(i, j)]) and back. */
+static inline void rss6i_legs_gather(const double x[RSS6_N_Q], double out[3][RSS6_N_LEGS])
+{
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        for (int j = 0; j < 3; ++j) {
+            out[j][leg] = x[RSS6_Q_LEG(leg, j)];
+        }
+    }
+}
+
+/* The legs' joint frames from their angles (q[6:24]). */
+void rss6i_legs_eval(const rss6_model_cache *cache, const double q[RSS6_N_Q],
+                     rss6_leg_frames *out);
 
 int rss6i_all_finite(const double *values, int count);
 /* Common entry checks of the public functions: resets the failure record, then
- * RSS6_ERR_BAD_MODEL or RSS6_ERR_NONFINITE_INPUT (a: na values, b: nb values or NULL). */
+ * RSS6_ERR_BAD_MODEL or RSS6_ERR_NONFINITE_INPUT (a: na values, b: nb values or NULL); fills
+ * data->model_cache from a good model (once, when data->model_checked). */
 rss6_status rss6i_enter(const rss6_model *model, rss6_data *data, const double *a, int na,
                         const double *b, int nb);
 void rss6i_set_failure(rss6_data *data, int leg, int joint);

@@ -22,120 +22,127 @@ static double wrap_angle(double angle)
     return angle;
 }
 
-static void motor_frame_column(const rss6_model *model, int leg, int col, double out[3])
+/* Frame vectors of every leg from the sines and cosines already in frames, in one loop that
+ * vectorises (restrict: no argument aliases another). */
+static void frames_from_trig(const rss6_model_cache *restrict cache,
+                             rss6_leg_frames *restrict frames)
 {
-    v3_set(out, model->motor_frames_B[leg][0][col], model->motor_frames_B[leg][1][col],
-           model->motor_frames_B[leg][2][col]);
-}
-
-/* Frame vectors from the sines and cosines already in out. */
-static void leg_frame_from_trig(const rss6_model *model, int leg, rss6_leg_frame *out)
-{
-    double x_m[3], z_m[3];
-    motor_frame_column(model, leg, 0, x_m);
-    motor_frame_column(model, leg, 1, out->y_m);
-    motor_frame_column(model, leg, 2, z_m);
-    v3_scale(-1.0, out->y_m, out->axis);
-    for (int k = 0; k < 3; ++k) {
-        out->e1[k] = out->c1 * x_m[k] + out->s1 * z_m[k];
-        out->n1[k] = -out->s1 * x_m[k] + out->c1 * z_m[k];
-        out->u[k] = out->c12 * x_m[k] + out->s12 * z_m[k];
-        out->n3[k] = -out->s12 * x_m[k] + out->c12 * z_m[k];
-        out->d[k] = out->c3 * out->u[k] + out->s3 * out->y_m[k];
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        double c1 = frames->c1[leg], s1 = frames->s1[leg];
+        double c12 = frames->c12[leg], s12 = frames->s12[leg];
+        double c3 = frames->c3[leg], s3 = frames->s3[leg];
+        for (int k = 0; k < 3; ++k) {
+            const double (*M)[RSS6_N_LEGS] = cache->motor_frames_B[k]; /* columns x_m, y_m, z_m */
+            double x_m = M[0][leg], y_m = M[1][leg], z_m = M[2][leg];
+            double u = c12 * x_m + s12 * z_m;
+            frames->y_m[k][leg] = y_m;
+            frames->axis[k][leg] = -1.0 * y_m;
+            frames->e1[k][leg] = c1 * x_m + s1 * z_m;
+            frames->n1[k][leg] = -s1 * x_m + c1 * z_m;
+            frames->u[k][leg] = u;
+            frames->n3[k][leg] = -s12 * x_m + c12 * z_m;
+            frames->d[k][leg] = c3 * u + s3 * y_m;
+        }
     }
 }
 
-void rss6i_leg_eval(const rss6_model *model, int leg, const double theta[3], rss6_leg_frame *out)
+void rss6i_legs_eval(const rss6_model_cache *cache, const double q[RSS6_N_Q],
+                     rss6_leg_frames *out)
 {
-    out->s1 = sin(theta[0]);
-    out->c1 = cos(theta[0]);
-    out->s12 = sin(theta[0] + theta[1]);
-    out->c12 = cos(theta[0] + theta[1]);
-    out->s2 = sin(theta[1]);
-    out->c2 = cos(theta[1]);
-    out->s3 = sin(theta[2]);
-    out->c3 = cos(theta[2]);
-    leg_frame_from_trig(model, leg, out);
-}
-
-void rss6i_leg_motion_eval(const rss6_model *model, const rss6_leg_frame *geom,
-                           const double thetad[3], const double thetadd[3],
-                           rss6i_leg_motion *out)
-{
-    double omega_elbow[3], tilt_rate[3], coriolis[3];
-    v3_scale(thetad[0] + thetad[1], geom->axis, omega_elbow);
-    v3_scale(thetad[2], geom->n3, tilt_rate);
-    v3_cross(omega_elbow, tilt_rate, coriolis); /* n3 turns with the elbow body */
-    /* the tip l1 e1 turns about a = -y_m: a x e1 = n1, a x (a x e1) = -e1 */
-    double tangential = model->crank_length_m * thetadd[0];
-    double centripetal = -model->crank_length_m * thetad[0] * thetad[0];
-    for (int k = 0; k < 3; ++k) {
-        out->omega_rod[k] = omega_elbow[k] + tilt_rate[k];
-        out->alpha_rod[k] = (thetadd[0] + thetadd[1]) * geom->axis[k] + thetadd[2] * geom->n3[k]
-                            + coriolis[k];
-        out->acc_tip[k] = tangential * geom->n1[k] + centripetal * geom->e1[k];
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        const double *theta = &q[RSS6_Q_LEG(leg, 0)];
+        out->s1[leg] = sin(theta[0]);
+        out->c1[leg] = cos(theta[0]);
+        out->s12[leg] = sin(theta[0] + theta[1]);
+        out->c12[leg] = cos(theta[0] + theta[1]);
+        out->s2[leg] = sin(theta[1]);
+        out->c2[leg] = cos(theta[1]);
+        out->s3[leg] = sin(theta[2]);
+        out->c3[leg] = cos(theta[2]);
     }
+    frames_from_trig(cache, out);
 }
 
 /* K = J^-1 M^T, the joint rates of one leg per unit rod-end velocity (B components):
  * thetad = K v_B solves J thetad = M^T v_B with
  * J = [l1 n1 + l2 c3 n3, l2 c3 n3, l2 (c3 y_m - s3 u)], det J = l1 l2^2 c3^2 sin(theta2)
  * (nonzero: the caller checks s2 and c3). */
-static void leg_rate_matrix(const rss6_model *model, int leg, const rss6_leg_frame *geom,
+static void leg_rate_matrix(const rss6_model *model, int leg, const rss6_leg_frames *frames,
                             double K[3][3])
 {
-    double l1 = model->crank_length_m, l2 = model->rod_length_m, L = l2 * geom->c3;
-    double inverse_L = 1.0 / L, inverse_l1_s2 = 1.0 / (l1 * geom->s2);
-    double tilt_x = l2 * geom->s3 * geom->c12, tilt_z = l2 * geom->s3 * geom->s12;
-    double elbow_x = -(l1 * geom->c1 + L * geom->c12) * inverse_L;
-    double elbow_z = -(l1 * geom->s1 + L * geom->s12) * inverse_L;
+    double c1 = frames->c1[leg], s1 = frames->s1[leg], c12 = frames->c12[leg];
+    double s12 = frames->s12[leg];
+    double l1 = model->crank_length_m, l2 = model->rod_length_m, L = l2 * frames->c3[leg];
+    double inverse_L = 1.0 / L, inverse_l1_s2 = 1.0 / (l1 * frames->s2[leg]);
+    double tilt_x = l2 * frames->s3[leg] * c12, tilt_z = l2 * frames->s3[leg] * s12;
+    double elbow_x = -(l1 * c1 + L * c12) * inverse_L;
+    double elbow_z = -(l1 * s1 + L * s12) * inverse_L;
     for (int j = 0; j < 3; ++j) {
         const double *v_M = model->motor_frames_B[leg][j]; /* M^T e_j */
         double tilt_rate = v_M[1] * inverse_L;
         double rx = v_M[0] + tilt_x * tilt_rate, rz = v_M[2] + tilt_z * tilt_rate;
-        K[0][j] = (geom->c12 * rx + geom->s12 * rz) * inverse_l1_s2;
+        K[0][j] = (c12 * rx + s12 * rz) * inverse_l1_s2;
         K[1][j] = (elbow_x * rx + elbow_z * rz) * inverse_l1_s2;
         K[2][j] = tilt_rate;
     }
 }
 
-/* Closed form (paper, appendix A), first stage: theta3 from the out-of-plane component, then
- * the planar 2R problem in the crank plane with branch elbow = sign(sin theta2). Leaves the
- * sines and cosines of theta1, theta2, theta3 in frame (theta1 = atan2(v_z, v_x)
- * - atan2(L s2, l1 + L c2), its sine and cosine algebraically): all the crank angle needs. */
-static rss6_status leg_trig(const rss6_model *model, rss6_data *data, int leg, const double p_B[3],
-                            rss6_leg_frame *frame)
+/* Closed form (paper, appendix A), first stage, every leg in one loop that vectorises
+ * (restrict: no argument aliases another): the platform anchors R a_i and, in motor frame M_i,
+ * theta3 from the out-of-plane component, then the planar 2R problem in the crank plane with
+ * branch elbow = sign(sin theta2). Leaves the sines and cosines of theta1, theta2, theta3 in
+ * frames (theta1 = atan2(v_z, v_x) - atan2(L s2, l1 + L c2), its sine and cosine
+ * algebraically): all the crank angle needs. An unreachable leg's values are NaN or
+ * meaningless; legs_reachable names it. */
+static void legs_trig(const rss6_model *restrict model, const rss6_model_cache *restrict cache,
+                      const double R_BP[restrict 3][3], const double y[restrict 6],
+                      double anchors_B[restrict RSS6_N_LEGS][3], rss6_leg_frames *restrict frames)
 {
-    double rel_B[3], v_M[3];
-    v3_axpy(p_B, -1.0, model->base_points_B[leg], rel_B);
-    m3_apply_t(model->motor_frames_B[leg], rel_B, v_M);
-    double l1 = model->crank_length_m, l2 = model->rod_length_m;
-    double s3 = v_M[1] / l2;
-    if (!(fabs(s3) < 1.0)) {
-        rss6i_set_failure(data, leg, RSS6_JOINT_TILT);
-        return RSS6_ERR_UNREACHABLE;
+    double l1 = model->crank_length_m, l2 = model->rod_length_m, elbow = model->elbow;
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        double anchor_P[3], anchor_B[3], rel_B[3], v_M[3], motor_frame[3][3];
+        rss6i_leg_vector(cache->platform_anchors_P, leg, anchor_P);
+        m3_apply(R_BP, anchor_P, anchor_B);
+        for (int k = 0; k < 3; ++k) {
+            anchors_B[leg][k] = anchor_B[k];
+            rel_B[k] = anchor_B[k] + y[k] - cache->base_points_B[k][leg];
+            rss6i_leg_vector(cache->motor_frames_B[k], leg, motor_frame[k]);
+        }
+        m3_apply_t(motor_frame, rel_B, v_M);
+        double s3 = v_M[1] / l2;
+        double c3 = sqrt(1.0 - s3 * s3), L = l2 * c3;
+        double r2 = v_M[0] * v_M[0] + v_M[2] * v_M[2];
+        double c2 = (r2 - l1 * l1 - L * L) / (2.0 * l1 * L);
+        double s2 = elbow * sqrt(1.0 - c2 * c2);
+        double along = l1 + L * c2, across = L * s2; /* |(along, across)|^2 = r2 */
+        frames->c1[leg] = (v_M[0] * along + v_M[2] * across) / r2;
+        frames->s1[leg] = (v_M[2] * along - v_M[0] * across) / r2;
+        frames->s2[leg] = s2;
+        frames->c2[leg] = c2;
+        frames->s3[leg] = s3;
+        frames->c3[leg] = c3;
     }
-    double c3 = sqrt(1.0 - s3 * s3), L = l2 * c3;
-    double r2 = v_M[0] * v_M[0] + v_M[2] * v_M[2];
-    double c2 = (r2 - l1 * l1 - L * L) / (2.0 * l1 * L);
-    if (!(fabs(c2) <= 1.0)) {
-        rss6i_set_failure(data, leg, RSS6_JOINT_ELBOW);
-        return RSS6_ERR_UNREACHABLE;
+}
+
+/* RSS6_ERR_UNREACHABLE, naming the first leg and joint, if a leg of legs_trig has
+ * |sin theta3| >= 1 (the rod cannot reach out of the crank plane) or |cos theta2| > 1. */
+static rss6_status legs_reachable(rss6_data *data)
+{
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        int joint = !(fabs(data->legs.s3[leg]) < 1.0)   ? RSS6_JOINT_TILT
+                    : !(fabs(data->legs.c2[leg]) <= 1.0) ? RSS6_JOINT_ELBOW
+                                                        : -1;
+        if (joint >= 0) {
+            rss6i_set_failure(data, leg, joint);
+            return RSS6_ERR_UNREACHABLE;
+        }
     }
-    double s2 = model->elbow * sqrt(1.0 - c2 * c2);
-    double along = l1 + L * c2, across = L * s2; /* |(along, across)|^2 = r2 */
-    frame->c1 = (v_M[0] * along + v_M[2] * across) / r2;
-    frame->s1 = (v_M[2] * along - v_M[0] * across) / r2;
-    frame->s2 = s2;
-    frame->c2 = c2;
-    frame->s3 = s3;
-    frame->c3 = c3;
     return RSS6_OK;
 }
 
-static double crank_angle(const rss6_leg_frame *frame)
+static double crank_angle(const rss6_leg_frames *frames, int leg)
 {
-    return wrap_angle(atan2(frame->s1, frame->c1));
+    return wrap_angle(atan2(frames->s1[leg], frames->c1[leg]));
 }
 
 /* atan2(s, c) for angles mostly near zero (the FK's residuals): the series
@@ -150,14 +157,6 @@ static double near_zero_angle(double s, double c)
     return atan2(s, c);
 }
 
-/* Second stage: the frame vectors from the sines and cosines of leg_trig. */
-static void leg_frame_complete(const rss6_model *model, int leg, rss6_leg_frame *frame)
-{
-    frame->c12 = frame->c1 * frame->c2 - frame->s1 * frame->s2;
-    frame->s12 = frame->s1 * frame->c2 + frame->c1 * frame->s2;
-    leg_frame_from_trig(model, leg, frame);
-}
-
 /* IK first stage of every leg at y: data->pose, R_BP, E, anchors_B, q[0:6] and the legs'
  * sines and cosines. */
 static rss6_status pose_trig(const rss6_model *model, rss6_data *data, const double y[6])
@@ -168,34 +167,27 @@ static rss6_status pose_trig(const rss6_model *model, rss6_data *data, const dou
         data->pose[i] = y[i];
         data->q[i] = y[i];
     }
-    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        double end_B[3];
-        m3_apply(data->R_BP, model->platform_anchors_P[leg], data->anchors_B[leg]);
-        for (int k = 0; k < 3; ++k) {
-            end_B[k] = data->anchors_B[leg][k] + y[k];
-        }
-        rss6_status status = leg_trig(model, data, leg, end_B, &data->legs[leg]);
-        if (status != RSS6_OK) {
-            return status;
-        }
-    }
-    return RSS6_OK;
+    legs_trig(model, &data->model_cache, data->R_BP, y, data->anchors_B, &data->legs);
+    return legs_reachable(data);
 }
 
 /* IK second stage of every leg (after pose_trig): the joint frames, all that G, the rates
  * and the RNEA need. */
-static void pose_frames(const rss6_model *model, rss6_data *data)
+static void pose_frames(rss6_data *data)
 {
+    rss6_leg_frames *frames = &data->legs;
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        leg_frame_complete(model, leg, &data->legs[leg]);
+        frames->c12[leg] = frames->c1[leg] * frames->c2[leg] - frames->s1[leg] * frames->s2[leg];
+        frames->s12[leg] = frames->s1[leg] * frames->c2[leg] + frames->c1[leg] * frames->s2[leg];
     }
+    frames_from_trig(&data->model_cache, frames);
 }
 
 rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double y[6])
 {
     rss6_status status = pose_trig(model, data, y);
     if (status == RSS6_OK) {
-        pose_frames(model, data);
+        pose_frames(data);
     }
     return status;
 }
@@ -204,7 +196,7 @@ rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double
 static void crank_angles(rss6_data *data)
 {
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        data->q[RSS6_Q_LEG(leg, RSS6_JOINT_CRANK)] = crank_angle(&data->legs[leg]);
+        data->q[RSS6_Q_LEG(leg, RSS6_JOINT_CRANK)] = crank_angle(&data->legs, leg);
     }
 }
 
@@ -213,46 +205,25 @@ static int outside(double value, const double limits[2])
     return value < limits[0] || value > limits[1];
 }
 
-/* The elbow and tilt limits and the cone as thresholds on sines and cosines, so that the
- * check needs no atan2 or asin. theta3 = asin s3 and the tilt limits lie in (-pi/2, pi/2)
- * (rss6_model_check), where sin is increasing: theta3 < lo iff s3 < sin lo. theta2 =
- * atan2(s2, c2) = elbow acos c2 (sign s2 = elbow), so theta2 lies in [lo, hi] iff acos c2 lies
- * in [a, b] = [lo, hi] (elbow +1) or [-hi, -lo] (elbow -1), and acos is decreasing on [-1, 1]:
- * acos c2 < a iff c2 > cos a for a in [0, pi] (never for a <= 0, always for a > pi), acos c2 > b
- * iff c2 < cos b for b in [0, pi] (always for b < 0, never for b >= pi). Decisions equal the
- * angles' except within rounding of a limit (the thresholds' and acos/asin's last bits). */
-static void limit_thresholds(const rss6_model *model, rss6_data *data)
-{
-    const double *elbow_rad = model->elbow_angle_limits_rad;
-    double low = model->elbow > 0 ? elbow_rad[0] : -elbow_rad[1];
-    double high = model->elbow > 0 ? elbow_rad[1] : -elbow_rad[0];
-    data->limit_elbow_cos[0] = low <= 0.0 ? HUGE_VAL : low > RSS6_PI ? -HUGE_VAL : cos(low);
-    data->limit_elbow_cos[1] = high >= RSS6_PI ? -HUGE_VAL : high < 0.0 ? HUGE_VAL : cos(high);
-    data->limit_tilt_sin[0] = sin(model->rod_tilt_limits_rad[0]);
-    data->limit_tilt_sin[1] = sin(model->rod_tilt_limits_rad[1]);
-    data->limit_cone_cos = cos(model->platform_joint_cone_rad);
-    data->limit_thresholds_valid = data->model_checked; /* kept only for a constant model */
-}
-
 /* Joint limits and platform-joint cone after pose_trig, pose_frames and crank_angles; names
  * the first violation. */
 static rss6_status check_limits(const rss6_model *model, rss6_data *data)
 {
-    if (!data->limit_thresholds_valid) {
-        limit_thresholds(model, data);
-    }
+    const rss6_model_cache *cache = &data->model_cache;
     const double (*R)[3] = data->R_BP;
     double normal_B[3] = {R[0][2], R[1][2], R[2][2]};
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        const rss6_leg_frame *frame = &data->legs[leg];
+        const rss6_leg_frames *frames = &data->legs;
+        double c2 = frames->c2[leg], d[3];
+        rss6i_leg_vector(frames->d, leg, d);
         int joint = -1;
         if (outside(data->q[RSS6_Q_LEG(leg, RSS6_JOINT_CRANK)], model->crank_angle_limits_rad)) {
             joint = RSS6_JOINT_CRANK;
-        } else if (frame->c2 > data->limit_elbow_cos[0] || frame->c2 < data->limit_elbow_cos[1]) {
+        } else if (c2 > cache->limit_elbow_cos[0] || c2 < cache->limit_elbow_cos[1]) {
             joint = RSS6_JOINT_ELBOW;
-        } else if (outside(frame->s3, data->limit_tilt_sin)) {
+        } else if (outside(frames->s3[leg], cache->limit_tilt_sin)) {
             joint = RSS6_JOINT_TILT;
-        } else if (v3_dot(frame->d, normal_B) < data->limit_cone_cos) {
+        } else if (v3_dot(d, normal_B) < cache->limit_cone_cos) {
             joint = RSS6_JOINT_PLATFORM_CONE;
         }
         if (joint >= 0) {
@@ -273,15 +244,15 @@ rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data)
     double Gu[6][6];
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
         const int row = RSS6_Q_LEG(leg, 0);
-        const rss6_leg_frame *geom = &data->legs[leg];
-        if (fabs(geom->s2) < LEG_SINGULAR_EPS || fabs(geom->c3) < LEG_SINGULAR_EPS) {
-            rss6i_set_failure(data, leg, fabs(geom->s2) < LEG_SINGULAR_EPS ? RSS6_JOINT_ELBOW
-                                                                          : RSS6_JOINT_TILT);
+        double s2 = data->legs.s2[leg], c3 = data->legs.c3[leg];
+        if (fabs(s2) < LEG_SINGULAR_EPS || fabs(c3) < LEG_SINGULAR_EPS) {
+            rss6i_set_failure(data, leg, fabs(s2) < LEG_SINGULAR_EPS ? RSS6_JOINT_ELBOW
+                                                                    : RSS6_JOINT_TILT);
             return RSS6_ERR_SINGULAR;
         }
         /* Rod-end velocity per unit yd_j: e_j for translations, E_m x (R a) for rotations. */
         double K[3][3];
-        leg_rate_matrix(model, leg, geom, K);
+        leg_rate_matrix(model, leg, &data->legs, K);
         for (int m = 0; m < 3; ++m) {
             double axis[3] = {data->E[0][m], data->E[1][m], data->E[2][m]}, column[3];
             v3_cross(axis, data->anchors_B[leg], column);
@@ -298,9 +269,42 @@ rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data)
     return RSS6_OK;
 }
 
+/* g = J^{-1} M^T (rod-end acceleration of the platform at ydd = 0
+ *                - rod-end acceleration of the chain at thetadd = 0), with J^{-1} M^T each
+ * leg's translation columns of G: the bracket per leg (residual[k][leg]), all legs in one
+ * loop that vectorises (restrict: no argument aliases another). */
+static void rate_residuals(const rss6_model *restrict model, const rss6_leg_frames *restrict frames,
+                           const double anchors_B[restrict RSS6_N_LEGS][3],
+                           const double omega_B[restrict 3], const double omega_dot_B[restrict 3],
+                           const double thetad[restrict 3][RSS6_N_LEGS],
+                           double residual[restrict 3][RSS6_N_LEGS])
+{
+    const double zero[3] = {0.0, 0.0, 0.0};
+    double crank_length_m = model->crank_length_m, rod_length_m = model->rod_length_m;
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        double anchor_B[3], acc_platform[3], rod_B[3], tangential[3], centripetal[3], d[3];
+        double rates[3] = {thetad[0][leg], thetad[1][leg], thetad[2][leg]};
+        double omega_rod[3], alpha_rod[3], acc_tip[3];
+        v3_set(anchor_B, anchors_B[leg][0], anchors_B[leg][1], anchors_B[leg][2]);
+        v3_cross(omega_dot_B, anchor_B, tangential);
+        v3_centripetal(omega_B, anchor_B, centripetal);
+        for (int k = 0; k < 3; ++k) {
+            acc_platform[k] = tangential[k] + centripetal[k];
+        }
+        rss6i_leg_motion(frames, leg, crank_length_m, rates, zero, omega_rod, alpha_rod, acc_tip);
+        rss6i_leg_vector(frames->d, leg, d);
+        v3_scale(rod_length_m, d, rod_B);
+        v3_cross(alpha_rod, rod_B, tangential);
+        v3_centripetal(omega_rod, rod_B, centripetal);
+        for (int k = 0; k < 3; ++k) {
+            residual[k][leg] = acc_platform[k] - (acc_tip[k] + tangential[k] + centripetal[k]);
+        }
+    }
+}
+
 void rss6i_rates(const rss6_model *model, rss6_data *data, const double yd[6])
 {
-    double omega_B[3], omega_dot_B[3], zero[3] = {0.0, 0.0, 0.0};
+    double omega_B[3], omega_dot_B[3];
     m3_apply(data->E, &yd[3], omega_B);
     rss6i_rate_matrix_dot_times_rate(data->E, yd, omega_dot_B);
     for (int i = 0; i < RSS6_N_POSE; ++i) { /* qd = G yd, G's first six rows the identity */
@@ -314,29 +318,14 @@ void rss6i_rates(const rss6_model *model, rss6_data *data, const double yd[6])
         }
         data->qd[i] = sum;
     }
+    double thetad[3][RSS6_N_LEGS], residual[3][RSS6_N_LEGS];
+    rss6i_legs_gather(data->qd, thetad);
+    rate_residuals(model, &data->legs, data->anchors_B, omega_B, omega_dot_B, thetad, residual);
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
         const int row = RSS6_Q_LEG(leg, 0);
-        const rss6_leg_frame *geom = &data->legs[leg];
-        const double *anchor_B = data->anchors_B[leg];
-        double acc_platform[3], residual[3], rod_B[3], tangential[3], centripetal[3];
-        /* g = J^{-1} M^T (rod-end acceleration of the platform at ydd = 0
-         *                 - rod-end acceleration of the chain at thetadd = 0), with
-         * J^{-1} M^T the leg's translation columns of G. */
-        v3_cross(omega_dot_B, anchor_B, tangential);
-        v3_centripetal(omega_B, anchor_B, centripetal);
+        double leg_residual[3] = {residual[0][leg], residual[1][leg], residual[2][leg]};
         for (int k = 0; k < 3; ++k) {
-            acc_platform[k] = tangential[k] + centripetal[k];
-        }
-        rss6i_leg_motion motion;
-        rss6i_leg_motion_eval(model, geom, &data->qd[row], zero, &motion);
-        v3_scale(model->rod_length_m, geom->d, rod_B);
-        v3_cross(motion.alpha_rod, rod_B, tangential);
-        v3_centripetal(motion.omega_rod, rod_B, centripetal);
-        for (int k = 0; k < 3; ++k) {
-            residual[k] = acc_platform[k] - (motion.acc_tip[k] + tangential[k] + centripetal[k]);
-        }
-        for (int k = 0; k < 3; ++k) {
-            data->g[row + k] = v3_dot(data->G[row + k], residual);
+            data->g[row + k] = v3_dot(data->G[row + k], leg_residual);
         }
     }
 }
@@ -388,9 +377,9 @@ rss6_status rss6_ik(const rss6_model *model, rss6_data *data, const double y[6],
     }
     crank_angles(data);
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) { /* and theta2, theta3: all of gamma(y) */
-        const rss6_leg_frame *frame = &data->legs[leg];
-        data->q[RSS6_Q_LEG(leg, RSS6_JOINT_ELBOW)] = atan2(frame->s2, frame->c2);
-        data->q[RSS6_Q_LEG(leg, RSS6_JOINT_TILT)] = asin(frame->s3);
+        const rss6_leg_frames *frames = &data->legs;
+        data->q[RSS6_Q_LEG(leg, RSS6_JOINT_ELBOW)] = atan2(frames->s2[leg], frames->c2[leg]);
+        data->q[RSS6_Q_LEG(leg, RSS6_JOINT_TILT)] = asin(frames->s3[leg]);
     }
     status = check_limits(model, data);
     for (int i = 0; i < RSS6_N_Q; ++i) {
@@ -497,8 +486,8 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
         }
         double residual[6], largest = 0.0;
         for (int i = 0; i < RSS6_N_LEGS; ++i) { /* q_a - theta1, wrapped, from sin and cos */
-            double s1 = trig_known ? data->fk_start_crank_sin[i] : data->legs[i].s1;
-            double c1 = trig_known ? data->fk_start_crank_cos[i] : data->legs[i].c1;
+            double s1 = trig_known ? data->fk_start_crank_sin[i] : data->legs.s1[i];
+            double c1 = trig_known ? data->fk_start_crank_cos[i] : data->legs.c1[i];
             residual[i] = near_zero_angle(sin_q_a[i] * c1 - cos_q_a[i] * s1,
                                           cos_q_a[i] * c1 + sin_q_a[i] * s1);
             largest = fmax(largest, fabs(residual[i]));
@@ -517,7 +506,7 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
         }
         if (!(data->fk_chord_steps_ok && data->fk_step_matrix_valid
               && largest <= FK_CHORD_CONTRACTION * largest_last)) {
-            pose_frames(model, data);
+            pose_frames(data);
             status = rss6i_jacobian(model, data);
             if (status == RSS6_OK && !data->Gu_valid) {
                 status = RSS6_ERR_SINGULAR;
@@ -537,7 +526,7 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
         data->fk_iterations += 1;
         halvings = 0;
     }
-    pose_frames(model, data);
+    pose_frames(data);
     rss6_status status = rss6i_jacobian(model, data);
     if (status == RSS6_OK) {
         status = rss6i_gu_condition(model, data);
@@ -549,8 +538,8 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
     data->fk_step_matrix_valid = 1;
     for (int i = 0; i < RSS6_N_POSE; ++i) {
         y_out[i] = data->fk_start_pose[i] = y[i];
-        data->fk_start_crank_sin[i] = data->legs[i].s1;
-        data->fk_start_crank_cos[i] = data->legs[i].c1;
+        data->fk_start_crank_sin[i] = data->legs.s1[i];
+        data->fk_start_crank_cos[i] = data->legs.c1[i];
     }
     data->fk_start_valid = 1;
     return RSS6_OK;

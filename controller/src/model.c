@@ -18,12 +18,47 @@ void rss6i_set_failure(rss6_data *data, int leg, int joint)
     data->fail_joint = joint;
 }
 
+/* The model's constants in the leg-indexed layout of rss6_model_cache, and the joint limits
+ * as thresholds on sines and cosines, so that the limit check needs no atan2 or asin.
+ * theta3 = asin s3 and the tilt limits lie in (-pi/2, pi/2) (rss6_model_check), where sin is
+ * increasing: theta3 < lo iff s3 < sin lo. theta2 = atan2(s2, c2) = elbow acos c2 (sign s2 =
+ * elbow), so theta2 lies in [lo, hi] iff acos c2 lies in [a, b] = [lo, hi] (elbow +1) or
+ * [-hi, -lo] (elbow -1), and acos is decreasing on [-1, 1]: acos c2 < a iff c2 > cos a for a in
+ * [0, pi] (never for a <= 0, always for a > pi), acos c2 > b iff c2 < cos b for b in [0, pi]
+ * (always for b < 0, never for b >= pi). Decisions equal the angles' except within rounding
+ * of a limit (the thresholds' and acos/asin's last bits). */
+static void fill_model_cache(const rss6_model *model, rss6_model_cache *cache)
+{
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        for (int k = 0; k < 3; ++k) {
+            cache->platform_anchors_P[k][leg] = model->platform_anchors_P[leg][k];
+            cache->base_points_B[k][leg] = model->base_points_B[leg][k];
+            for (int col = 0; col < 3; ++col) {
+                cache->motor_frames_B[k][col][leg] = model->motor_frames_B[leg][k][col];
+            }
+        }
+    }
+    const double *elbow_rad = model->elbow_angle_limits_rad;
+    double low = model->elbow > 0 ? elbow_rad[0] : -elbow_rad[1];
+    double high = model->elbow > 0 ? elbow_rad[1] : -elbow_rad[0];
+    cache->limit_elbow_cos[0] = low <= 0.0 ? HUGE_VAL : low > RSS6_PI ? -HUGE_VAL : cos(low);
+    cache->limit_elbow_cos[1] = high >= RSS6_PI ? -HUGE_VAL : high < 0.0 ? HUGE_VAL : cos(high);
+    cache->limit_tilt_sin[0] = sin(model->rod_tilt_limits_rad[0]);
+    cache->limit_tilt_sin[1] = sin(model->rod_tilt_limits_rad[1]);
+    cache->limit_cone_cos = cos(model->platform_joint_cone_rad);
+}
+
 rss6_status rss6i_enter(const rss6_model *model, rss6_data *data, const double *a, int na,
-                         const double *b, int nb)
+                        const double *b, int nb)
 {
     rss6i_set_failure(data, -1, -1);
     if (!data->model_checked && rss6_model_check(model) != RSS6_OK) {
         return RSS6_ERR_BAD_MODEL;
+    }
+    if (!data->model_checked || !data->model_cache_valid) { /* a model may change between
+                                                             * calls unless model_checked */
+        fill_model_cache(model, &data->model_cache);
+        data->model_cache_valid = 1;
     }
     if (!rss6i_all_finite(a, na) || (b != NULL && !rss6i_all_finite(b, nb))) {
         return RSS6_ERR_NONFINITE_INPUT;
@@ -132,7 +167,7 @@ void rss6_data_init(rss6_data *data)
     data->fk_chord_steps_ok = 0;
     data->condition_bound_ok = 0;
     data->model_checked = 0;
-    data->limit_thresholds_valid = 0;
+    data->model_cache_valid = 0;
     rss6i_set_failure(data, -1, -1);
 }
 

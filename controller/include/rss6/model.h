@@ -54,19 +54,34 @@ typedef struct rss6_model {
     double gravity_B_mps2[3];                    /* gravity acceleration in B */
 } rss6_model;
 
-/* One leg's joint frame at its angles theta (B components), cached in rss6_data by IK.
- * theta1 and theta2 turn about axis = -y_m, theta3 about n3 = u x y_m. */
-typedef struct rss6_leg_frame {
-    double axis[3];   /* -y_m: the crank and elbow joint axis */
-    double y_m[3];
-    double e1[3];     /* crank direction */
-    double n1[3];     /* e1 x y_m: in the crank plane, normal to e1 */
-    double u[3];      /* the rod's projection direction in the crank plane */
-    double n3[3];     /* u x y_m: the tilt axis */
-    double d[3];      /* rod direction, crank tip to platform */
-    double s1, c1, s12, c12, s2, c2, s3, c3; /* sin/cos of theta1, theta1 + theta2, theta2,
-                                              * theta3 */
-} rss6_leg_frame;
+/* The legs' joint frames at their angles theta (B components), cached in rss6_data by IK.
+ * Component-major, [component][leg], so that loops over the six legs vectorise. theta1 and
+ * theta2 turn about axis = -y_m, theta3 about n3 = u x y_m. */
+typedef struct rss6_leg_frames {
+    double axis[3][RSS6_N_LEGS];   /* -y_m: the crank and elbow joint axis */
+    double y_m[3][RSS6_N_LEGS];
+    double e1[3][RSS6_N_LEGS];     /* crank direction */
+    double n1[3][RSS6_N_LEGS];     /* e1 x y_m: in the crank plane, normal to e1 */
+    double u[3][RSS6_N_LEGS];      /* the rod's projection direction in the crank plane */
+    double n3[3][RSS6_N_LEGS];     /* u x y_m: the tilt axis */
+    double d[3][RSS6_N_LEGS];      /* rod direction, crank tip to platform */
+    double s1[RSS6_N_LEGS], c1[RSS6_N_LEGS];   /* sin/cos of theta1, */
+    double s12[RSS6_N_LEGS], c12[RSS6_N_LEGS]; /* theta1 + theta2, */
+    double s2[RSS6_N_LEGS], c2[RSS6_N_LEGS];   /* theta2, */
+    double s3[RSS6_N_LEGS], c3[RSS6_N_LEGS];   /* theta3 */
+} rss6_leg_frames;
+
+/* Model constants in the leg-indexed layout of the core's loops over the legs, and the elbow
+ * and tilt limits and the platform-joint cone as thresholds on cos theta2, sin theta3 and
+ * d . platform normal (the limit check's). */
+typedef struct rss6_model_cache {
+    double platform_anchors_P[3][RSS6_N_LEGS];   /* [component][leg] */
+    double base_points_B[3][RSS6_N_LEGS];
+    double motor_frames_B[3][3][RSS6_N_LEGS];    /* [row][col][leg] */
+    double limit_elbow_cos[2];
+    double limit_tilt_sin[2];
+    double limit_cone_cos;
+} rss6_model_cache;
 
 /* Workspace and results of the last evaluation. Fields are private to the core: read results
  * through the functions' outputs and rss6_data_failure(). */
@@ -81,7 +96,7 @@ typedef struct rss6_data {
                                              * loop_jacobian, expected_torques) q[0:6] only
                                              * (G, rates and RNEA need the legs' frames, not
                                              * their angles) */
-    rss6_leg_frame legs[RSS6_N_LEGS];       /* joint frames at q */
+    rss6_leg_frames legs;                   /* joint frames at q */
     double qd[RSS6_N_Q];
     double qdd[RSS6_N_Q];
     double G[RSS6_N_Q][RSS6_N_POSE];        /* dgamma/dy */
@@ -113,10 +128,9 @@ typedef struct rss6_data {
     int model_checked;                      /* 1: the caller passes one model, checked once
                                              * and constant (the cascade's config); the
                                              * per-call rss6_model_check is skipped */
-    double limit_elbow_cos[2];              /* the elbow and tilt limits and the cone as */
-    double limit_tilt_sin[2];               /* thresholds on cos theta2, sin theta3 and */
-    double limit_cone_cos;                  /* d . platform normal (the limit check's) */
-    int limit_thresholds_valid;             /* 1: computed and kept (model_checked only) */
+    rss6_model_cache model_cache;           /* derived from the model at each public call's
+                                             * entry, or once when model_checked */
+    int model_cache_valid;                  /* 0 after rss6_data_init */
 } rss6_data;
 
 /* RSS6_OK if every constant is finite and physical (positive lengths and masses, ordered
