@@ -366,16 +366,6 @@ rss6_status rss6_cascade_reset(const rss6_cascade_config *config, rss6_cascade *
     return status;
 }
 
-static int finite6(const double v[6])
-{
-    for (int i = 0; i < 6; ++i) {
-        if (!isfinite(v[i])) {
-            return 0;
-        }
-    }
-    return 1;
-}
-
 static int deviation_at_rest(const rss6_cascade_config *config, const rss6_impedance_state *e)
 {
     for (int j = 0; j < 6; ++j) {
@@ -549,8 +539,8 @@ static rss6_status fault(rss6_cascade *cascade, rss6_status status, rss6_cascade
 rss6_status rss6_cascade_step(const rss6_cascade_config *config, rss6_cascade *cascade,
                               const rss6_cascade_input *input, rss6_cascade_output *output)
 {
-    if (!finite6(input->position_rad) || !finite6(input->velocity_rad_s)
-        || !finite6(input->current_A)) {
+    if (!rss6i_all_finite(input->position_rad, 6) || !rss6i_all_finite(input->velocity_rad_s, 6)
+        || !rss6i_all_finite(input->current_A, 6)) {
         return fault(cascade, RSS6_ERR_NONFINITE_INPUT, output);
     }
     if (cascade->monitor.mode == RSS6_MODE_FAULT) {

@@ -130,21 +130,18 @@ static void legs_rnea(const rss6_model *restrict model, const rss6_leg_frames *r
     }
 }
 
-/* RNEA with the platform's R_BP and E and the legs' joint frames at q already evaluated. */
+/* RNEA with the platform's R_BP and E and the legs' joint frames at q already evaluated;
+ * qd and qdd: the platform's rates and accelerations (6), thetad and thetadd the legs'
+ * (leg-indexed). */
 static void rnea(const rss6_model *model, const double R_BP[3][3], const double E[3][3],
-                 const rss6_leg_frames *legs, const double qd[24], const double qdd[24],
+                 const rss6_leg_frames *legs, const double qd[6], const double qdd[6],
+                 const double thetad[3][RSS6_N_LEGS], const double thetadd[3][RSS6_N_LEGS],
                  double tau[24])
 {
     platform_rnea(model, R_BP, E, qd, qdd, tau);
-    double thetad[3][RSS6_N_LEGS], thetadd[3][RSS6_N_LEGS], tau_legs[3][RSS6_N_LEGS];
-    rss6i_legs_gather(qd, thetad);
-    rss6i_legs_gather(qdd, thetadd);
+    double tau_legs[3][RSS6_N_LEGS];
     legs_rnea(model, legs, thetad, thetadd, tau_legs);
-    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        for (int j = 0; j < 3; ++j) {
-            tau[RSS6_Q_LEG(leg, j)] = tau_legs[j][leg];
-        }
-    }
+    rss6i_legs_scatter(tau_legs, tau);
 }
 
 rss6_status rss6_rnea(const rss6_model *model, rss6_data *data, const double q[24],
@@ -161,7 +158,10 @@ rss6_status rss6_rnea(const rss6_model *model, rss6_data *data, const double q[2
     rss6i_pose_matrices(q, R_BP, E);
     rss6_leg_frames legs;
     rss6i_legs_eval(&data->model_cache, q, &legs);
-    rnea(model, R_BP, E, &legs, qd, qdd, data->tau_id);
+    double thetad[3][RSS6_N_LEGS], thetadd[3][RSS6_N_LEGS];
+    rss6i_legs_gather(qd, thetad);
+    rss6i_legs_gather(qdd, thetadd);
+    rnea(model, R_BP, E, &legs, qd, qdd, thetad, thetadd, data->tau_id);
     for (int i = 0; i < RSS6_N_Q; ++i) {
         tau_out[i] = data->tau_id[i];
     }
@@ -175,14 +175,13 @@ void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const
     for (int i = 0; i < RSS6_N_POSE; ++i) {
         data->qdd[i] = data->g[i] + ydd[i];
     }
-    for (int i = RSS6_N_POSE; i < RSS6_N_Q; ++i) {
-        double sum = data->g[i];
-        for (int j = 0; j < RSS6_N_POSE; ++j) {
-            sum += data->G[i][j] * ydd[j];
-        }
-        data->qdd[i] = sum;
-    }
-    rnea(model, data->R_BP, data->E, &data->legs, data->qd, data->qdd, data->tau_id);
+    double g[3][RSS6_N_LEGS], thetad[3][RSS6_N_LEGS], thetadd[3][RSS6_N_LEGS];
+    rss6i_legs_gather(data->g, g);
+    rss6i_legs_gather(data->qd, thetad);
+    rss6i_legs_apply(data->G_legs, ydd, g, thetadd);
+    rss6i_legs_scatter(thetadd, data->qdd);
+    rnea(model, data->R_BP, data->E, &data->legs, data->qd, data->qdd, thetad, thetadd,
+         data->tau_id);
     double projected[6];
     for (int j = 0; j < RSS6_N_POSE; ++j) {
         projected[j] = data->tau_id[j];

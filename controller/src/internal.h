@@ -111,12 +111,47 @@ static inline void rss6i_legs_gather(const double x[RSS6_N_Q], double out[3][RSS
         }
     }
 }
+static inline void rss6i_legs_scatter(const double in[3][RSS6_N_LEGS], double x[RSS6_N_Q])
+{
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        for (int j = 0; j < 3; ++j) {
+            x[RSS6_Q_LEG(leg, j)] = in[j][leg];
+        }
+    }
+}
+
+/* The legs' rows of start + G x, leg-indexed (G_legs of rss6_data); each row summed from its
+ * start in column order, as a row-by-row product would, vectorised over the legs. */
+static inline void rss6i_legs_apply(const double G_legs[restrict 3][RSS6_N_POSE][RSS6_N_LEGS],
+                                    const double x[restrict RSS6_N_POSE],
+                                    const double start[restrict 3][RSS6_N_LEGS],
+                                    double out[restrict 3][RSS6_N_LEGS])
+{
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        for (int j = 0; j < 3; ++j) {
+            double sum = start[j][leg];
+            for (int col = 0; col < RSS6_N_POSE; ++col) {
+                sum += G_legs[j][col][leg] * x[col];
+            }
+            out[j][leg] = sum;
+        }
+    }
+}
 
 /* The legs' joint frames from their angles (q[6:24]). */
 void rss6i_legs_eval(const rss6_model_cache *cache, const double q[RSS6_N_Q],
                      rss6_leg_frames *out);
 
-int rss6i_all_finite(const double *values, int count);
+/* 1 if no value is NaN or +-Inf: x - x is 0 for a finite x and NaN otherwise, so one test
+ * of the sum decides (no branch per value; inline, so a constant count unrolls). */
+static inline int rss6i_all_finite(const double *values, int count)
+{
+    double sum = 0.0;
+    for (int i = 0; i < count; ++i) {
+        sum += values[i] - values[i];
+    }
+    return sum == 0.0;
+}
 /* Common entry checks of the public functions: resets the failure record, then
  * RSS6_ERR_BAD_MODEL or RSS6_ERR_NONFINITE_INPUT (a: na values, b: nb values or NULL); fills
  * data->model_cache from a good model (once, when data->model_checked). */

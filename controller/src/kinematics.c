@@ -63,27 +63,54 @@ void rss6i_legs_eval(const rss6_model_cache *cache, const double q[RSS6_N_Q],
     frames_from_trig(cache, out);
 }
 
-/* K = J^-1 M^T, the joint rates of one leg per unit rod-end velocity (B components):
+/* K = J^-1 M^T, the joint rates of one leg per unit rod-end velocity (B components; l1, l2
+ * the crank and rod lengths):
  * thetad = K v_B solves J thetad = M^T v_B with
  * J = [l1 n1 + l2 c3 n3, l2 c3 n3, l2 (c3 y_m - s3 u)], det J = l1 l2^2 c3^2 sin(theta2)
  * (nonzero: the caller checks s2 and c3). */
-static void leg_rate_matrix(const rss6_model *model, int leg, const rss6_leg_frames *frames,
-                            double K[3][3])
+static void leg_rate_matrix(double l1, double l2, const rss6_model_cache *restrict cache, int leg,
+                            const rss6_leg_frames *restrict frames, double K[3][3])
 {
     double c1 = frames->c1[leg], s1 = frames->s1[leg], c12 = frames->c12[leg];
     double s12 = frames->s12[leg];
-    double l1 = model->crank_length_m, l2 = model->rod_length_m, L = l2 * frames->c3[leg];
+    double L = l2 * frames->c3[leg];
     double inverse_L = 1.0 / L, inverse_l1_s2 = 1.0 / (l1 * frames->s2[leg]);
     double tilt_x = l2 * frames->s3[leg] * c12, tilt_z = l2 * frames->s3[leg] * s12;
     double elbow_x = -(l1 * c1 + L * c12) * inverse_L;
     double elbow_z = -(l1 * s1 + L * s12) * inverse_L;
     for (int j = 0; j < 3; ++j) {
-        const double *v_M = model->motor_frames_B[leg][j]; /* M^T e_j */
-        double tilt_rate = v_M[1] * inverse_L;
-        double rx = v_M[0] + tilt_x * tilt_rate, rz = v_M[2] + tilt_z * tilt_rate;
+        const double (*v_M)[RSS6_N_LEGS] = cache->motor_frames_B[j]; /* M^T e_j */
+        double tilt_rate = v_M[1][leg] * inverse_L;
+        double rx = v_M[0][leg] + tilt_x * tilt_rate, rz = v_M[2][leg] + tilt_z * tilt_rate;
         K[0][j] = (c12 * rx + s12 * rz) * inverse_l1_s2;
         K[1][j] = (elbow_x * rx + elbow_z * rz) * inverse_l1_s2;
         K[2][j] = tilt_rate;
+    }
+}
+
+/* Every leg's three rows of G, leg-indexed (rows[joint][column][leg]), in one loop that
+ * vectorises (restrict: no argument aliases another): the translation columns K = J^-1 M^T,
+ * the rotation columns K (E_m x R a), the rod-end velocity per unit rotation rate. */
+static void legs_jacobian_rows(const rss6_model *restrict model,
+                               const rss6_model_cache *restrict cache,
+                               const rss6_leg_frames *restrict frames,
+                               const double E[restrict 3][3],
+                               const double anchors_B[restrict RSS6_N_LEGS][3],
+                               double rows[restrict 3][RSS6_N_POSE][RSS6_N_LEGS])
+{
+    double l1 = model->crank_length_m, l2 = model->rod_length_m;
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        double K[3][3], anchor_B[3];
+        leg_rate_matrix(l1, l2, cache, leg, frames, K);
+        v3_set(anchor_B, anchors_B[leg][0], anchors_B[leg][1], anchors_B[leg][2]);
+        for (int m = 0; m < 3; ++m) {
+            double axis[3] = {E[0][m], E[1][m], E[2][m]}, column[3];
+            v3_cross(axis, anchor_B, column);
+            for (int k = 0; k < 3; ++k) {
+                rows[k][m][leg] = K[k][m];
+                rows[k][3 + m][leg] = v3_dot(K[k], column);
+            }
+        }
     }
 }
 
@@ -241,28 +268,25 @@ rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data)
             data->G[i][j] = i == j ? 1.0 : 0.0;
         }
     }
-    double Gu[6][6];
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        const int row = RSS6_Q_LEG(leg, 0);
         double s2 = data->legs.s2[leg], c3 = data->legs.c3[leg];
         if (fabs(s2) < LEG_SINGULAR_EPS || fabs(c3) < LEG_SINGULAR_EPS) {
             rss6i_set_failure(data, leg, fabs(s2) < LEG_SINGULAR_EPS ? RSS6_JOINT_ELBOW
                                                                     : RSS6_JOINT_TILT);
             return RSS6_ERR_SINGULAR;
         }
-        /* Rod-end velocity per unit yd_j: e_j for translations, E_m x (R a) for rotations. */
-        double K[3][3];
-        leg_rate_matrix(model, leg, &data->legs, K);
-        for (int m = 0; m < 3; ++m) {
-            double axis[3] = {data->E[0][m], data->E[1][m], data->E[2][m]}, column[3];
-            v3_cross(axis, data->anchors_B[leg], column);
-            for (int k = 0; k < 3; ++k) {
-                data->G[row + k][m] = K[k][m];
-                data->G[row + k][3 + m] = v3_dot(K[k], column);
+    }
+    double Gu[6][6];
+    legs_jacobian_rows(model, &data->model_cache, &data->legs, data->E, data->anchors_B,
+                       data->G_legs);
+    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+        for (int k = 0; k < 3; ++k) {
+            for (int j = 0; j < RSS6_N_POSE; ++j) {
+                data->G[RSS6_Q_LEG(leg, k)][j] = data->G_legs[k][j][leg];
             }
         }
         for (int j = 0; j < RSS6_N_POSE; ++j) {
-            Gu[leg][j] = data->G[row][j];
+            Gu[leg][j] = data->G_legs[0][j][leg];
         }
     }
     data->Gu_valid = rss6i_inverse6(Gu, data->Gu_inv) == 0;
@@ -271,13 +295,13 @@ rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data)
 
 /* g = J^{-1} M^T (rod-end acceleration of the platform at ydd = 0
  *                - rod-end acceleration of the chain at thetadd = 0), with J^{-1} M^T each
- * leg's translation columns of G: the bracket per leg (residual[k][leg]), all legs in one
- * loop that vectorises (restrict: no argument aliases another). */
-static void rate_residuals(const rss6_model *restrict model, const rss6_leg_frames *restrict frames,
-                           const double anchors_B[restrict RSS6_N_LEGS][3],
-                           const double omega_B[restrict 3], const double omega_dot_B[restrict 3],
-                           const double thetad[restrict 3][RSS6_N_LEGS],
-                           double residual[restrict 3][RSS6_N_LEGS])
+ * leg's translation columns of G, for all legs in one loop that vectorises (restrict: no
+ * argument aliases another). */
+static void legs_g(const rss6_model *restrict model, const rss6_leg_frames *restrict frames,
+                   const double anchors_B[restrict RSS6_N_LEGS][3],
+                   const double G_legs[restrict 3][RSS6_N_POSE][RSS6_N_LEGS],
+                   const double omega_B[restrict 3], const double omega_dot_B[restrict 3],
+                   const double thetad[restrict 3][RSS6_N_LEGS], double g[restrict 3][RSS6_N_LEGS])
 {
     const double zero[3] = {0.0, 0.0, 0.0};
     double crank_length_m = model->crank_length_m, rod_length_m = model->rod_length_m;
@@ -296,8 +320,15 @@ static void rate_residuals(const rss6_model *restrict model, const rss6_leg_fram
         v3_scale(rod_length_m, d, rod_B);
         v3_cross(alpha_rod, rod_B, tangential);
         v3_centripetal(omega_rod, rod_B, centripetal);
+        double residual[3], K[3][3];
         for (int k = 0; k < 3; ++k) {
-            residual[k][leg] = acc_platform[k] - (acc_tip[k] + tangential[k] + centripetal[k]);
+            residual[k] = acc_platform[k] - (acc_tip[k] + tangential[k] + centripetal[k]);
+            for (int col = 0; col < 3; ++col) {
+                K[k][col] = G_legs[k][col][leg];
+            }
+        }
+        for (int k = 0; k < 3; ++k) {
+            g[k][leg] = v3_dot(K[k], residual);
         }
     }
 }
@@ -311,23 +342,12 @@ void rss6i_rates(const rss6_model *model, rss6_data *data, const double yd[6])
         data->qd[i] = yd[i];
         data->g[i] = 0.0;
     }
-    for (int i = RSS6_N_POSE; i < RSS6_N_Q; ++i) {
-        double sum = 0.0;
-        for (int j = 0; j < RSS6_N_POSE; ++j) {
-            sum += data->G[i][j] * yd[j];
-        }
-        data->qd[i] = sum;
-    }
-    double thetad[3][RSS6_N_LEGS], residual[3][RSS6_N_LEGS];
-    rss6i_legs_gather(data->qd, thetad);
-    rate_residuals(model, &data->legs, data->anchors_B, omega_B, omega_dot_B, thetad, residual);
-    for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        const int row = RSS6_Q_LEG(leg, 0);
-        double leg_residual[3] = {residual[0][leg], residual[1][leg], residual[2][leg]};
-        for (int k = 0; k < 3; ++k) {
-            data->g[row + k] = v3_dot(data->G[row + k], leg_residual);
-        }
-    }
+    static const double ZERO[3][RSS6_N_LEGS];
+    double thetad[3][RSS6_N_LEGS], g[3][RSS6_N_LEGS];
+    rss6i_legs_apply(data->G_legs, yd, ZERO, thetad);
+    rss6i_legs_scatter(thetad, data->qd);
+    legs_g(model, &data->legs, data->anchors_B, data->G_legs, omega_B, omega_dot_B, thetad, g);
+    rss6i_legs_scatter(g, data->g);
 }
 
 rss6_status rss6i_gu_condition(const rss6_model *model, rss6_data *data)

@@ -2,16 +2,6 @@
 #include <math.h>
 #include "internal.h"
 
-int rss6i_all_finite(const double *values, int count)
-{
-    for (int i = 0; i < count; ++i) {
-        if (!isfinite(values[i])) {
-            return 0;
-        }
-    }
-    return 1;
-}
-
 void rss6i_set_failure(rss6_data *data, int leg, int joint)
 {
     data->fail_leg = leg;

@@ -100,6 +100,8 @@ typedef struct rss6_data {
     double qd[RSS6_N_Q];
     double qdd[RSS6_N_Q];
     double G[RSS6_N_Q][RSS6_N_POSE];        /* dgamma/dy */
+    double G_legs[3][RSS6_N_POSE][RSS6_N_LEGS]; /* the legs' rows of G, leg-indexed:
+                                             * G_legs[j][col][leg] = G[RSS6_Q_LEG(leg, j)][col] */
     double g[RSS6_N_Q];                     /* dG/dt * yd */
     double tau_id[RSS6_N_Q];                /* RNEA result */
     double Gu_inv[RSS6_N_POSE][RSS6_N_POSE]; /* G_u^-1 (Gauss-Jordan, partial pivoting) */
