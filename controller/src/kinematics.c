@@ -510,7 +510,8 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
             double c1 = trig_known ? data->fk_start_crank_cos[i] : data->legs.c1[i];
             residual[i] = near_zero_angle(sin_q_a[i] * c1 - cos_q_a[i] * s1,
                                           cos_q_a[i] * c1 + sin_q_a[i] * s1);
-            largest = fmax(largest, fabs(residual[i]));
+            double size = fabs(residual[i]);
+            largest = size > largest ? size : largest; /* fmax's: a NaN residual is skipped */
         }
         if (largest <= FK_TOLERANCE_RAD) {
             if (trig_known) { /* converged at the start: its IK first stage for G */

@@ -95,11 +95,11 @@ static fmi2Status do_step(void *data, fmi2Real t, fmi2Real h, const FmuEnv *env)
                 h, t, d->config.period_s);
         return fmi2Error;
     }
-    int index;
-    const char *bad = nonfinite_input(&d->input, &index);
     for (long k = 0; k < n; ++k) {
         rss6_status status = rss6_cascade_step(&d->config, &d->cascade, &d->input, &d->output);
         if (status != RSS6_OK) {
+            int index;
+            const char *bad = nonfinite_input(&d->input, &index);
             if (bad != NULL) {
                 fmu_log(env, fmi2Discard, "logStatusDiscard",
                         "input %s[%d] is not finite at t = %g s: FAULT, holding the last goal",
