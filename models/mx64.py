@@ -262,50 +262,6 @@ def current_from_register(register: np.ndarray, servo: ServoConstants) -> np.nda
         * servo.current_unit_A
 
 
-def status_registers(qdot_rad_s: np.ndarray, current_A: np.ndarray, motor: MotorConstants,
-                     servo: ServoConstants) -> tuple[list[int], list[int], list[int]]:
-    """Present speed, present load and current registers of each servo in one pass.
-
-    The values of :func:`speed_register`, :func:`load_register` and
-    :func:`current_register` (same arithmetic, element by element), for the plant's
-    per-step outputs, where six values make NumPy's per-call overhead the whole cost.
-    Non-finite input falls back to the array functions.
-
-    Parameters
-    ----------
-    qdot_rad_s, current_A : ndarray, shape (n,)
-        Joint speeds and joint-side motor currents.
-
-    Returns
-    -------
-    speed, load, current : list of int, length n
-    """
-    speeds, currents = (values.tolist() if isinstance(values, np.ndarray) else list(values)
-                        for values in (qdot_rad_s, current_A))
-    if not all(map(math.isfinite, speeds + currents)):
-        return (speed_register(qdot_rad_s, servo).tolist(),
-                load_register(current_A, motor, servo).tolist(),
-                current_register(current_A, servo).tolist())
-    speed_unit, load_unit = servo.speed_unit_rad_s, servo.load_unit_fraction
-    limit, current_unit = motor.current_limit_A, servo.current_unit_A
-    speed_out, load_out, current_out = [], [], []
-    for direction, speed, current in zip(servo.direction.tolist(), speeds, currents):
-        value = direction * speed
-        magnitude = round(abs(value) / speed_unit)
-        if magnitude > MAGNITUDE_MAX:
-            magnitude = MAGNITUDE_MAX
-        speed_out.append(magnitude + DIRECTION_BIT if value < 0.0 and magnitude else magnitude)
-        value = direction * current / limit
-        magnitude = round(abs(value) / load_unit)
-        if magnitude > MAGNITUDE_MAX:
-            magnitude = MAGNITUDE_MAX
-        load_out.append(magnitude + DIRECTION_BIT if value < 0.0 and magnitude else magnitude)
-        register = CURRENT_ZERO + round(direction * current / current_unit)
-        current_out.append(0 if register < 0 else REGISTER_MAX if register > REGISTER_MAX
-                           else register)
-    return speed_out, load_out, current_out
-
-
 # ---------------------------------------------------------------- servo PID and motor
 
 def pid_update(goal_ticks: np.ndarray, present_ticks: np.ndarray,
@@ -392,11 +348,13 @@ def linear_drive(voltage_V: np.ndarray, qdot_rad_s: np.ndarray, motor: MotorCons
 
 
 class ServoBank:
-    """The servo update of :func:`pid_update`, :func:`joint_voltage` and :func:`linear_drive`
-    on lists of a few servos, with the constants looked up once.
+    """The servo update of :func:`pid_update`, :func:`joint_voltage` and :func:`linear_drive`,
+    and the status registers of :func:`speed_register`, :func:`load_register` and
+    :func:`current_register`, on lists of a few servos, with the constants looked up once.
 
-    Same arithmetic element by element (so the same values); for the plant's per-step servo
-    update, where six values make NumPy's per-call overhead the whole cost.
+    The same values (the same arithmetic element by element, or a form equal to it exactly:
+    :meth:`status_registers`); for the plant's per-step servo update and outputs, where six
+    values make NumPy's per-call overhead the whole cost.
 
     Parameters
     ----------
@@ -408,7 +366,9 @@ class ServoBank:
 
     def __init__(self, motor: MotorConstants, servo: ServoConstants,
                  stiction_speed_rad_s: float) -> None:
+        self.motor, self.servo = motor, servo
         self.direction = [float(d) for d in servo.direction]
+        self.positive_sense = [d > 0.0 for d in self.direction]   # servo sense = joint sense
         self.period = servo.pid_period_s
         self.gains = (servo.kp_pwm_per_tick, servo.ki_pwm_per_tick_s, servo.kd_pwm_s_per_tick)
         self.pwm_full_scale = servo.pwm_full_scale
@@ -422,6 +382,9 @@ class ServoBank:
         self.viscous = motor.viscous_friction_Nms
         self.coulomb = motor.coulomb_friction_Nm
         self.stiction_speed = float(stiction_speed_rad_s)
+        self.speed_unit = servo.speed_unit_rad_s
+        self.load_unit = servo.load_unit_fraction
+        self.current_unit = servo.current_unit_A
 
     def pid(self, goal_ticks: list, present_ticks: list, integral_tick_s: list,
             previous_error_ticks: list) -> tuple[list, list, list]:
@@ -475,3 +438,44 @@ class ServoBank:
             offsets.append(offset)
             dampings.append(damping)
         return offsets, dampings
+
+    def status_registers(self, qdot_rad_s: list, current_A: list) -> tuple[list, list, list]:
+        """Present speed, present load and current registers of each servo in one pass.
+
+        The values of :func:`speed_register`, :func:`load_register` and
+        :func:`current_register`: with the direction d = ±1, ``|d·x| = |x|`` and
+        ``round(d·x / u) = d·round(x / u)`` exactly (half-even rounding is symmetric), so
+        the servo's sense only picks the direction bit and the current's sign. Non-finite
+        input (``round`` raises) falls back to the array functions.
+
+        Parameters
+        ----------
+        qdot_rad_s, current_A : list of float
+            Joint speeds and joint-side motor currents, one per servo.
+
+        Returns
+        -------
+        speed, load, current : list of int
+        """
+        speed_unit, load_unit = self.speed_unit, self.load_unit
+        limit, current_unit = self.current_limit, self.current_unit
+        speed_out, load_out, current_out = [], [], []
+        try:   # (x < 0) == positive: x is negative in the servo's sense (x nonzero)
+            for positive, speed, current in zip(self.positive_sense, qdot_rad_s, current_A):
+                magnitude = round(abs(speed) / speed_unit)
+                speed_out.append((MAGNITUDE_MAX if magnitude > MAGNITUDE_MAX else magnitude)
+                                 + (DIRECTION_BIT if magnitude and (speed < 0.0) == positive
+                                    else 0))
+                magnitude = round(abs(current) / limit / load_unit)
+                load_out.append((MAGNITUDE_MAX if magnitude > MAGNITUDE_MAX else magnitude)
+                                + (DIRECTION_BIT if magnitude and (current < 0.0) == positive
+                                   else 0))
+                current_lsb = round(current / current_unit)
+                register = CURRENT_ZERO + current_lsb if positive else CURRENT_ZERO - current_lsb
+                current_out.append(0 if register < 0 else REGISTER_MAX if register > REGISTER_MAX
+                                   else register)
+        except (ValueError, OverflowError):      # round() of NaN or infinity
+            return (speed_register(qdot_rad_s, self.servo).tolist(),
+                    load_register(current_A, self.motor, self.servo).tolist(),
+                    current_register(current_A, self.servo).tolist())
+        return speed_out, load_out, current_out

@@ -890,7 +890,7 @@ class Rss6PlantSim:
         rate, current = self._servo_state()
         values["dxl_present_position"] = self._present_ticks.tolist()
         (values["dxl_present_speed"], values["dxl_present_load"],
-         values["dxl_current"]) = mx64.status_registers(rate, current, self.motor, self.servo)
+         values["dxl_current"]) = self._servo_bank.status_registers(rate, current)
         if self.current_noise_A > 0.0:    # the sensed current, noise added before quantisation
             values["dxl_current"] = mx64.current_register(
                 np.add(current, self._current_noise_sample_A), self.servo).tolist()

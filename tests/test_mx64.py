@@ -108,12 +108,13 @@ def test_status_registers_equal_the_array_conversions(constants):
                              (np.arange(6) - 2.5) * servo.speed_unit_rad_s])
     currents = np.concatenate([rng.uniform(-6.0, 6.0, 594), np.zeros(6),
                                (np.arange(6) - 2.5) * servo.current_unit_A])
+    bank = mx64.ServoBank(motor, servo, 0.02)
     for qdot, current in zip(speeds.reshape(-1, 6), currents.reshape(-1, 6)):
-        speed, load, current_register = mx64.status_registers(qdot, current, motor, servo)
+        speed, load, current_register = bank.status_registers(qdot.tolist(), current.tolist())
         assert speed == mx64.speed_register(qdot, servo).tolist()
         assert load == mx64.load_register(current, motor, servo).tolist()
         assert current_register == mx64.current_register(current, servo).tolist()
-    saturated = mx64.status_registers(np.full(6, 50.0), np.full(6, -1e3), motor, servo)
+    saturated = bank.status_registers([50.0] * 6, [-1e3] * 6)
     assert {v & mx64.MAGNITUDE_MAX for v in saturated[0]} == {mx64.MAGNITUDE_MAX}
     assert set(saturated[2]) <= {0, mx64.REGISTER_MAX}
 
