@@ -996,7 +996,9 @@ class Rss6PlantSim:
             not whole, ``ext_body`` outside 0..13.
         """
         base, where = self._lookup(name, True)
-        if isinstance(value, np.ndarray):
+        if type(value) is list:          # e.g. the FMU's staged inputs: no array round trip
+            values = [float(v) for v in value]
+        elif isinstance(value, np.ndarray):
             values = np.asarray(value, dtype=float).ravel().tolist()
         else:
             values = [float(v) for v in np.ravel(value)] if np.ndim(value) else [float(value)]

@@ -135,7 +135,9 @@ class Rss6Plant(Fmi2Slave):
             "ext_torque": np.zeros(3), "ext_body": np.array([0]), "ext_point": np.zeros(3),
         }
         self.strings = {"robot_file": "", "robot_overrides": ""}
-        self.values = {base: np.asarray(value, dtype=float) for base, value in self.values.items()}
+        # parameters and staged inputs as lists of floats: a master's set is a slice assignment
+        self.values = {base: np.asarray(value, dtype=float).tolist()
+                       for base, value in self.values.items()}
         self.units: dict[str, str] = {}
         self.output_names: list[tuple[str, int]] = []   # flat output index -> (base, index)
         self.output_index: dict[str, dict[int, int]] = {"Real": {}, "Integer": {}}
@@ -175,7 +177,7 @@ class Rss6Plant(Fmi2Slave):
             else:
                 if causality == Fmi2Causality.input:
                     self.input_index[kind][len(self.vars)] = (base, index)   # vr -> staging
-                kwargs["getter"] = lambda b=base, i=index: self.values[b][i].item()
+                kwargs["getter"] = lambda b=base, i=index: self.values[b][i]
                 kwargs["setter"] = lambda value, b=base, i=index, n=name: self._set(b, i, n, value)
             self.register_variable(Integer(name, **kwargs) if kind == "Integer"
                                    else Real(name, **kwargs))
@@ -265,7 +267,7 @@ class Rss6Plant(Fmi2Slave):
 
         Like the reads, each group of vrs gets a write plan once: per input it touches, the
         elements written and where their values sit in ``values`` (slices when both run
-        in order, the usual case: one array assignment per input).
+        in order, the usual case: one list slice assignment per input).
         """
         key = (kind, tuple(vrs))
         plan = self.write_plans.get(key)
@@ -274,8 +276,12 @@ class Rss6Plant(Fmi2Slave):
         if plan is False:
             return False
         for base, elements, positions in plan:
-            self.values[base][elements] = values[positions] if type(positions) is slice \
-                else [values[p] for p in positions]
+            if type(positions) is slice:
+                self.values[base][elements] = values[positions]
+            else:
+                staged = self.values[base]
+                for element, position in zip(elements, positions):
+                    staged[element] = values[position]
             self.inputs_changed.add(base)
         return True
 
@@ -312,12 +318,14 @@ class Rss6Plant(Fmi2Slave):
             self.inputs_changed.add(base)
 
     def _push_inputs(self) -> None:
+        if not self.inputs_changed:
+            return
         changed, self.inputs_changed = self.inputs_changed, set()
         for base in changed:
             try:
                 self.plant.set(base, self.values[base])
             except Exception:         # find the element to name it (error path only)
-                for name, value in zip(_names(base, self.values[base].size), self.values[base]):
+                for name, value in zip(_names(base, len(self.values[base])), self.values[base]):
                     self.plant.set(name, value)
                 raise
 
@@ -331,8 +339,8 @@ class Rss6Plant(Fmi2Slave):
             if kind not in (0, 1, 2):
                 raise ValueError(f"obstacle_kind: must be 0, 1 or 2, got {kind}")
             obstacle = Obstacle(kind=("none", "plane", "sphere")[kind],
-                                point_B=self.values["obstacle_point"].copy(),
-                                normal_B=self.values["obstacle_normal"].copy(),
+                                point_B=np.array(self.values["obstacle_point"]),
+                                normal_B=np.array(self.values["obstacle_normal"]),
                                 radius_m=float(self.values["obstacle_radius"][0]),
                                 stiffness_N_per_m=float(self.values["obstacle_stiffness"][0]),
                                 damping_Ns_per_m=float(self.values["obstacle_damping"][0]))
