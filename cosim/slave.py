@@ -61,7 +61,7 @@ class VariableGroup:
                 self.value_references[kind] = refs
                 start += len(refs)
 
-        self.fmi_arrays: dict[str, list] | None = None  # FmuSlave's ctypes arrays
+        self.fmi_arrays: list[list] | None = None  # FmuSlave's ctypes arrays, per type
 
     def __len__(self) -> int:
         return len(self.names)
@@ -270,29 +270,29 @@ class FmuSlave(Slave):
 
     # -- values -------------------------------------------------------------------------------
     @staticmethod
-    def _arrays(group: VariableGroup) -> dict[str, list]:
-        """Per type: ctypes value-reference array, count, value array, and whether the value
-        array holds what the last `set` sent; built once and kept on `group`."""
+    def _arrays(group: VariableGroup) -> list[list]:
+        """Per type but String: [type, ctypes value-reference array, count, value array, slice
+        of the group's values, the values the last `set` sent (None: not known)]; built once
+        and kept on `group`."""
         arrays = group.fmi_arrays
         if arrays is None:
-            arrays = {}
-            for kind, refs in group.value_references.items():
-                if kind != "String":
-                    arrays[kind] = [(ctypes.c_uint * len(refs))(*refs), len(refs),
-                                    (_CTYPE[kind] * len(refs))(), False]
-            group.fmi_arrays = arrays
+            arrays = group.fmi_arrays = [
+                [kind, (ctypes.c_uint * len(refs))(*refs), len(refs),
+                 (_CTYPE[kind] * len(refs))(), group.slices[kind], None]
+                for kind, refs in group.value_references.items() if kind != "String"]
         return arrays
 
     def get(self, group):
         component, native = self._fmu.component, self._native
         values: list = []
-        for kind, entry in (group.fmi_arrays or self._arrays(group)).items():
-            refs, n, buffer, _ = entry
+        for entry in group.fmi_arrays or self._arrays(group):
+            kind, refs, n, buffer, _, _ = entry
             status = native[_GET[kind]](component, refs, n, buffer)
             if status > _FMI2_WARNING:
                 _raise_failed(_GET[kind], status)
-            entry[3] = False               # the buffer now holds what was read
-            values += buffer[:] if kind != "Boolean" else [bool(b) for b in buffer]
+            entry[5] = None                    # what was read may differ from what was
+                                               # sent (rounded, clipped): send again
+            values += buffer[:] if kind != "Boolean" else list(map(bool, buffer))
         if "String" in group.value_references:
             values.extend(s.decode("utf-8") if isinstance(s, bytes) else s
                           for s in self._fmu.getString(group.value_references["String"]))
@@ -302,23 +302,23 @@ class FmuSlave(Slave):
         """Write `values`; a type whose values equal those its last `set` sent is skipped
         (an FMU input keeps its value), so a group that changed in one type costs one call."""
         component, native = self._fmu.component, self._native
-        for kind, entry in (group.fmi_arrays or self._arrays(group)).items():
-            refs, n, buffer, sent = entry
-            part = values[group.slices[kind]]
+        for entry in group.fmi_arrays or self._arrays(group):
+            kind, refs, n, buffer, where, sent = entry
+            part = values[where]
             if kind == "Boolean":
-                part = [1 if _truthy(v) else 0 for v in part]
-            if sent and buffer[:] == part:
+                part = list(map(_truthy, part))    # bools: ctypes stores them as 1 and 0
+            if part == sent:
                 continue
             try:
                 buffer[:] = part               # ints and floats as they are
             except TypeError:                  # ctypes takes no float for an Integer
                 buffer[:] = [int(round(float(v))) for v in part] if kind == "Integer" \
                     else [float(v) for v in part]
-            entry[3] = False                   # not known to be sent until the call succeeds
+            entry[5] = None                    # not known to be sent until the call succeeds
             status = native[_SET[kind]](component, refs, n, buffer)
             if status > _FMI2_WARNING:
                 _raise_failed(_SET[kind], status)
-            entry[3] = True
+            entry[5] = part
         if "String" in group.value_references:
             self._fmu.setString(group.value_references["String"],
                                 [str(v) for v in values[group.slices["String"]]])
