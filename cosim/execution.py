@@ -12,6 +12,7 @@ row every ``record_every`` ticks: outputs as they are at ``t_n``, inputs as appl
 """
 from __future__ import annotations
 
+import math
 import time as wallclock
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
@@ -162,11 +163,18 @@ class FixedStepAlgorithm:
                              f"{list(bindings)} exactly once")
         return [bindings[n] for n in self.order]
 
-    def do_tick(self, tick: int, base_step_s: float, ordered: list[_Binding],
+    @staticmethod
+    def schedule(ordered: list[_Binding]) -> list[list[_Binding]]:
+        """The slaves due at each tick of one cycle (the least common multiple of the step
+        multiples), in stepping order: tick ``n`` steps ``schedule[n % len(schedule)]``."""
+        cycle = math.lcm(*(b.step_multiple for b in ordered)) if ordered else 1
+        return [[b for b in ordered if k % b.step_multiple == 0] for k in range(cycle)]
+
+    def do_tick(self, tick: int, base_step_s: float, due: list[_Binding],
                 step: Callable[[_Binding, float, float], None]) -> None:
-        """Step every slave due at `tick`; `step(binding, t_s, dt_s)` sets inputs and steps."""
+        """Step the slaves `due` at `tick` (from `schedule`); `step(binding, t_s, dt_s)` sets
+        inputs and steps."""
         t_s = tick * base_step_s
-        due = [b for b in ordered if tick % b.step_multiple == 0]
         if self.kind == "gauss-seidel":
             for b in due:
                 _apply_inputs(b, t_s)
@@ -372,13 +380,15 @@ class Execution:
             for binding in ordered:
                 _compile_inputs(binding)
             accessors = self._accessors(columns)
+            schedule = algorithm.schedule(ordered)
+            cycle = len(schedule)
             wall_start = wallclock.perf_counter()
             progress_every = max(1, stop_tick // 100)
             while tick < stop_tick:
                 record_now = tick % self._record_every == 0
                 if record_now:
                     outputs = self._snapshot(ordered)
-                algorithm.do_tick(tick, h, ordered, step)
+                algorithm.do_tick(tick, h, schedule[tick % cycle], step)
                 if record_now:
                     rows.append(self._row(start_time_s + tick * h, accessors, outputs))
                 tick += 1
