@@ -74,7 +74,8 @@ static void platform_rnea(const rss6_model *model, const double R_BP[3][3],
 /* Every leg: crank (theta1), massless elbow body (theta2), rod (theta3); joint rates,
  * accelerations and torques leg-indexed ([joint][leg]), all legs in one loop that vectorises
  * (restrict: no argument aliases another). */
-static void legs_rnea(const rss6_model *restrict model, const rss6_leg_frames *restrict frames,
+static void legs_rnea(const rss6_model *restrict model, const rss6_model_cache *restrict cache,
+                      const rss6_leg_frames *restrict frames,
                       const double thetad[restrict 3][RSS6_N_LEGS],
                       const double thetadd[restrict 3][RSS6_N_LEGS],
                       double tau[restrict 3][RSS6_N_LEGS])
@@ -86,9 +87,9 @@ static void legs_rnea(const rss6_model *restrict model, const rss6_leg_frames *r
         double rates[3] = {thetad[0][leg], thetad[1][leg], thetad[2][leg]};
         double accelerations[3] = {thetadd[0][leg], thetadd[1][leg], thetadd[2][leg]};
         double omega_rod[3], alpha_rod[3], acc_tip[3], axis[3], n3[3], e1[3], d[3];
-        rss6i_leg_motion(frames, leg, model->crank_length_m, rates, accelerations, omega_rod,
-                         alpha_rod, acc_tip);
-        rss6i_leg_vector(frames->axis, leg, axis);
+        rss6i_leg_motion(frames, cache, leg, model->crank_length_m, rates, accelerations,
+                         omega_rod, alpha_rod, acc_tip);
+        rss6i_leg_vector(cache->crank_axis_B, leg, axis);
         rss6i_leg_vector(frames->n3, leg, n3);
         rss6i_leg_vector(frames->e1, leg, e1);
         rss6i_leg_vector(frames->d, leg, d);
@@ -133,14 +134,14 @@ static void legs_rnea(const rss6_model *restrict model, const rss6_leg_frames *r
 /* RNEA with the platform's R_BP and E and the legs' joint frames at q already evaluated;
  * qd and qdd: the platform's rates and accelerations (6), thetad and thetadd the legs'
  * (leg-indexed). */
-static void rnea(const rss6_model *model, const double R_BP[3][3], const double E[3][3],
-                 const rss6_leg_frames *legs, const double qd[6], const double qdd[6],
-                 const double thetad[3][RSS6_N_LEGS], const double thetadd[3][RSS6_N_LEGS],
-                 double tau[24])
+static void rnea(const rss6_model *model, const rss6_model_cache *cache, const double R_BP[3][3],
+                 const double E[3][3], const rss6_leg_frames *legs, const double qd[6],
+                 const double qdd[6], const double thetad[3][RSS6_N_LEGS],
+                 const double thetadd[3][RSS6_N_LEGS], double tau[24])
 {
     platform_rnea(model, R_BP, E, qd, qdd, tau);
     double tau_legs[3][RSS6_N_LEGS];
-    legs_rnea(model, legs, thetad, thetadd, tau_legs);
+    legs_rnea(model, cache, legs, thetad, thetadd, tau_legs);
     rss6i_legs_scatter(tau_legs, tau);
 }
 
@@ -161,7 +162,7 @@ rss6_status rss6_rnea(const rss6_model *model, rss6_data *data, const double q[2
     double thetad[3][RSS6_N_LEGS], thetadd[3][RSS6_N_LEGS];
     rss6i_legs_gather(qd, thetad);
     rss6i_legs_gather(qdd, thetadd);
-    rnea(model, R_BP, E, &legs, qd, qdd, thetad, thetadd, data->tau_id);
+    rnea(model, &data->model_cache, R_BP, E, &legs, qd, qdd, thetad, thetadd, data->tau_id);
     for (int i = 0; i < RSS6_N_Q; ++i) {
         tau_out[i] = data->tau_id[i];
     }
@@ -180,8 +181,8 @@ void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const
     rss6i_legs_gather(data->qd, thetad);
     rss6i_legs_apply(data->G_legs, ydd, g, thetadd);
     rss6i_legs_scatter(thetadd, data->qdd);
-    rnea(model, data->R_BP, data->E, &data->legs, data->qd, data->qdd, thetad, thetadd,
-         data->tau_id);
+    rnea(model, &data->model_cache, data->R_BP, data->E, &data->legs, data->qd, data->qdd,
+         thetad, thetadd, data->tau_id);
     double projected[6];
     for (int j = 0; j < RSS6_N_POSE; ++j) {
         projected[j] = data->tau_id[j];

@@ -79,12 +79,13 @@ static inline void rss6i_leg_vector(const double v[3][RSS6_N_LEGS], int leg, dou
 /* One leg's rod (U-joint outer frame) angular velocity omega_rod and acceleration alpha_rod
  * and its crank tip's acceleration acc_tip from its joint rates and accelerations, inline so
  * that loops over the legs vectorise. */
-static inline void rss6i_leg_motion(const rss6_leg_frames *frames, int leg, double crank_length_m,
-                                    const double thetad[3], const double thetadd[3],
-                                    double omega_rod[3], double alpha_rod[3], double acc_tip[3])
+static inline void rss6i_leg_motion(const rss6_leg_frames *frames, const rss6_model_cache *cache,
+                                    int leg, double crank_length_m, const double thetad[3],
+                                    const double thetadd[3], double omega_rod[3],
+                                    double alpha_rod[3], double acc_tip[3])
 {
     double axis[3], n3[3], n1[3], e1[3], omega_elbow[3], tilt_rate[3], coriolis[3];
-    rss6i_leg_vector(frames->axis, leg, axis);
+    rss6i_leg_vector(cache->crank_axis_B, leg, axis);
     rss6i_leg_vector(frames->n3, leg, n3);
     rss6i_leg_vector(frames->n1, leg, n1);
     rss6i_leg_vector(frames->e1, leg, e1);

@@ -35,11 +35,8 @@ static void frames_from_trig(const rss6_model_cache *restrict cache,
             const double (*M)[RSS6_N_LEGS] = cache->motor_frames_B[k]; /* columns x_m, y_m, z_m */
             double x_m = M[0][leg], y_m = M[1][leg], z_m = M[2][leg];
             double u = c12 * x_m + s12 * z_m;
-            frames->y_m[k][leg] = y_m;
-            frames->axis[k][leg] = -1.0 * y_m;
             frames->e1[k][leg] = c1 * x_m + s1 * z_m;
             frames->n1[k][leg] = -s1 * x_m + c1 * z_m;
-            frames->u[k][leg] = u;
             frames->n3[k][leg] = -s12 * x_m + c12 * z_m;
             frames->d[k][leg] = c3 * u + s3 * y_m;
         }
@@ -297,7 +294,8 @@ rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data)
  *                - rod-end acceleration of the chain at thetadd = 0), with J^{-1} M^T each
  * leg's translation columns of G, for all legs in one loop that vectorises (restrict: no
  * argument aliases another). */
-static void legs_g(const rss6_model *restrict model, const rss6_leg_frames *restrict frames,
+static void legs_g(const rss6_model *restrict model, const rss6_model_cache *restrict cache,
+                   const rss6_leg_frames *restrict frames,
                    const double anchors_B[restrict RSS6_N_LEGS][3],
                    const double G_legs[restrict 3][RSS6_N_POSE][RSS6_N_LEGS],
                    const double omega_B[restrict 3], const double omega_dot_B[restrict 3],
@@ -315,7 +313,8 @@ static void legs_g(const rss6_model *restrict model, const rss6_leg_frames *rest
         for (int k = 0; k < 3; ++k) {
             acc_platform[k] = tangential[k] + centripetal[k];
         }
-        rss6i_leg_motion(frames, leg, crank_length_m, rates, zero, omega_rod, alpha_rod, acc_tip);
+        rss6i_leg_motion(frames, cache, leg, crank_length_m, rates, zero, omega_rod, alpha_rod,
+                         acc_tip);
         rss6i_leg_vector(frames->d, leg, d);
         v3_scale(rod_length_m, d, rod_B);
         v3_cross(alpha_rod, rod_B, tangential);
@@ -346,7 +345,8 @@ void rss6i_rates(const rss6_model *model, rss6_data *data, const double yd[6])
     double thetad[3][RSS6_N_LEGS], g[3][RSS6_N_LEGS];
     rss6i_legs_apply(data->G_legs, yd, ZERO, thetad);
     rss6i_legs_scatter(thetad, data->qd);
-    legs_g(model, &data->legs, data->anchors_B, data->G_legs, omega_B, omega_dot_B, thetad, g);
+    legs_g(model, &data->model_cache, &data->legs, data->anchors_B, data->G_legs, omega_B,
+           omega_dot_B, thetad, g);
     rss6i_legs_scatter(g, data->g);
 }
 

@@ -26,6 +26,7 @@ static void fill_model_cache(const rss6_model *model, rss6_model_cache *cache)
             for (int col = 0; col < 3; ++col) {
                 cache->motor_frames_B[k][col][leg] = model->motor_frames_B[leg][k][col];
             }
+            cache->crank_axis_B[k][leg] = -1.0 * model->motor_frames_B[leg][k][1];
         }
     }
     const double *elbow_rad = model->elbow_angle_limits_rad;

@@ -56,15 +56,14 @@ typedef struct rss6_model {
 
 /* The legs' joint frames at their angles theta (B components), cached in rss6_data by IK.
  * Component-major, [component][leg], so that loops over the six legs vectorise. theta1 and
- * theta2 turn about axis = -y_m, theta3 about n3 = u x y_m. */
+ * theta2 turn about the fixed axis -y_m (rss6_model_cache.crank_axis_B), theta3 about
+ * n3 = u x y_m, u = cos(theta1 + theta2) x_m + sin(theta1 + theta2) z_m the rod's
+ * projection direction in the crank plane. */
 typedef struct rss6_leg_frames {
-    double axis[3][RSS6_N_LEGS];   /* -y_m: the crank and elbow joint axis */
-    double y_m[3][RSS6_N_LEGS];
     double e1[3][RSS6_N_LEGS];     /* crank direction */
     double n1[3][RSS6_N_LEGS];     /* e1 x y_m: in the crank plane, normal to e1 */
-    double u[3][RSS6_N_LEGS];      /* the rod's projection direction in the crank plane */
     double n3[3][RSS6_N_LEGS];     /* u x y_m: the tilt axis */
-    double d[3][RSS6_N_LEGS];      /* rod direction, crank tip to platform */
+    double d[3][RSS6_N_LEGS];      /* rod direction, crank tip to platform: c3 u + s3 y_m */
     double s1[RSS6_N_LEGS], c1[RSS6_N_LEGS];   /* sin/cos of theta1, */
     double s12[RSS6_N_LEGS], c12[RSS6_N_LEGS]; /* theta1 + theta2, */
     double s2[RSS6_N_LEGS], c2[RSS6_N_LEGS];   /* theta2, */
@@ -78,6 +77,7 @@ typedef struct rss6_model_cache {
     double platform_anchors_P[3][RSS6_N_LEGS];   /* [component][leg] */
     double base_points_B[3][RSS6_N_LEGS];
     double motor_frames_B[3][3][RSS6_N_LEGS];    /* [row][col][leg] */
+    double crank_axis_B[3][RSS6_N_LEGS];         /* -y_m: the crank and elbow joint axis */
     double limit_elbow_cos[2];
     double limit_tilt_sin[2];
     double limit_cone_cos;
