@@ -2,12 +2,14 @@
 
 Both runs drive the same motion: the paper's circle (x = 0.025 sin 2t, y = 0.025 cos 2t
 about the home pose) as goal ticks from the controller core's IK, precomputed so that only
-the plant is timed. The FMU run is a master's traffic per step through the master's own
+the plant is timed. The FMU runs are a master's traffic per step through the master's own
 FMU slave (``cosim.slave.FmuSlave``): set six goal registers, ``fmi2DoStep``, read the 24
-servo registers and the truth (pose, twist, joint and motor torques). The standalone run is the same Exudyn model in ONE ``SolveDynamic`` call with the
-servo update in its pre-step user function (``Rss6PlantSim.solve_standalone``).
-
-The FMU run also gives the inverse-dynamics mismatch at 2 rad/s that the plant tests only
+servo registers (what the loop reads: ``fmu_step_us`` and ``ratio``); a second FMU run also
+reads the truth (pose, twist, joint and motor torques) every step, as a recorder at 1 ms
+would (``fmu_step_with_truth_us``, ``ratio_with_truth``). The standalone run is the same
+Exudyn model in ONE ``SolveDynamic`` call with the servo update in its pre-step user
+function (``Rss6PlantSim.solve_standalone``); it delivers neither registers nor truth.
+The truth run also gives the inverse-dynamics mismatch at 2 rad/s that the plant tests only
 report: true shaft torque against the core's u (rotor inertia excluded, as at the shaft),
 and the current-derived motor torque against u with and without the rotor's inertia.
 """
@@ -41,8 +43,9 @@ def _rms_pct(measured: np.ndarray, expected: np.ndarray) -> float:
     return float(100.0 * np.sqrt(np.mean((measured - expected) ** 2)) / np.abs(expected).max())
 
 
-def run_fmu(goal_ticks: np.ndarray) -> tuple[float, float, dict[str, np.ndarray]]:
-    """Wall and CPU time per step (s) and the recorded truth of the FMU run.
+def run_fmu(goal_ticks: np.ndarray, read_truth: bool
+            ) -> tuple[float, float, dict[str, np.ndarray] | None]:
+    """Wall and CPU time per step (s) of the FMU run, and its recorded truth if `read_truth`.
 
     The FMU is driven as the master drives it (``cosim.slave.FmuSlave``: value references
     resolved once into groups, one FMI call per group and type on preallocated ctypes
@@ -65,11 +68,14 @@ def run_fmu(goal_ticks: np.ndarray) -> tuple[float, float, dict[str, np.ndarray]
             slave.set(goals, step_goals)
             slave.do_step(k * STEP_S, STEP_S)
             slave.get(registers)
-            recorded[k] = slave.get(truth)
+            if read_truth:
+                recorded[k] = slave.get(truth)
         wall_s = (time.perf_counter() - start) / len(goal_ticks)
         cpu_s = (time.process_time() - start_cpu) / len(goal_ticks)
     finally:
         slave.end()
+    if not read_truth:
+        return wall_s, cpu_s, None
     return wall_s, cpu_s, {name: recorded[:, 6 * i:6 * i + 6] for i, name in enumerate(truth_names)}
 
 
@@ -122,14 +128,17 @@ def measure(args) -> dict:
         core.ik(circle_pose(robot.home_pose, (k + 1) * STEP_S))[6::3], servo)
         for k in range(steps)])
     repeats = 1 if args.quick else REPEATS
-    fmu_runs, standalone_runs, same_motion = [], [], True
-    for _ in range(repeats):          # interleaved, so slow phases of other load hit both
-        fmu_wall_s, fmu_run_cpu_s, truth = run_fmu(goal_ticks)
+    fmu_runs, truth_runs, standalone_runs, same_motion = [], [], [], True
+    for _ in range(repeats):          # interleaved, so slow phases of other load hit all
+        fmu_wall_s, fmu_run_cpu_s, _ = run_fmu(goal_ticks, read_truth=False)
         fmu_runs.append((fmu_wall_s, fmu_run_cpu_s))
+        truth_wall_s, truth_cpu_s, truth = run_fmu(goal_ticks, read_truth=True)
+        truth_runs.append((truth_wall_s, truth_cpu_s))
         wall_s, cpu_s, final_pose = run_standalone(robot, goal_ticks)
         standalone_runs.append((wall_s, cpu_s))
         same_motion &= bool(np.allclose(final_pose, truth["pose"][-1], atol=1e-9))
     fmu_step_s, fmu_cpu_s = (min(column) for column in zip(*fmu_runs))
+    truth_step_s, truth_cpu_s = (min(column) for column in zip(*truth_runs))
     standalone_step_s, standalone_cpu_s = (min(column) for column in zip(*standalone_runs))
     ratio = fmu_step_s / standalone_step_s
     realtime_factor = STEP_S / fmu_step_s
@@ -140,6 +149,8 @@ def measure(args) -> dict:
         "standalone_step_us": standalone_step_s * 1e6,
         "ratio": ratio,
         "realtime_factor": realtime_factor,
+        "fmu_step_with_truth_us": truth_step_s * 1e6,
+        "ratio_with_truth": truth_step_s / standalone_step_s,
         "ratio_target_met": ratio <= 1.3,
         "realtime_target_met": realtime_factor >= 2.0,
         # CPU time of this process (all threads): the same figures less the other load
@@ -148,6 +159,8 @@ def measure(args) -> dict:
         "cpu_ratio": fmu_cpu_s / standalone_cpu_s,
         "cpu_ratio_paired_median": float(np.median(
             [fmu[1] / standalone[1] for fmu, standalone in zip(fmu_runs, standalone_runs)])),
+        "cpu_ratio_with_truth_paired_median": float(np.median(
+            [fmu[1] / standalone[1] for fmu, standalone in zip(truth_runs, standalone_runs)])),
         "load_average_1min": os.getloadavg()[0],
         "same_final_pose": same_motion,
         **{f"{key}_at_2rad_s": value for key, value in torque_mismatch(robot, truth).items()},
