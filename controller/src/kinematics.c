@@ -462,6 +462,32 @@ rss6_status rss6_check_pose(const rss6_model *model, rss6_data *data, const doub
     return status;
 }
 
+/* The first chord step of a chain of warm starts, from y0 (the last converged pose) with
+ * H = G_u^-1(y0), goes by s = H r0, and its secant Jacobian is nearest G at y0 + s/2. With
+ * the converged pose y_-1 before y0 and H_-1 = G_u^-1(y_-1), H becomes the inverse
+ * extrapolated to that midpoint along the last motion d = y0 - y_-1,
+ * H + (lambda/2) (H - H_-1) with lambda = s.d / d.d (0 for a step across the last motion).
+ * On a smooth path the residuals then contract by about 1e-6 per step instead of 3e-4. */
+static void secant_step_matrix(double H[6][6], const double H_before[6][6], const double y0[6],
+                               const double y_before[6], const double r0[6])
+{
+    double s[6], along = 0.0, d2 = 0.0;
+    m6_apply(H, r0, s);
+    for (int i = 0; i < RSS6_N_POSE; ++i) {
+        double d = y0[i] - y_before[i];
+        along += s[i] * d;
+        d2 += d * d;
+    }
+    if (d2 > 0.0) {
+        double half_lambda = 0.5 * along / d2;
+        for (int i = 0; i < RSS6_N_POSE; ++i) {
+            for (int j = 0; j < RSS6_N_POSE; ++j) {
+                H[i][j] += half_lambda * (H[i][j] - H_before[i][j]);
+            }
+        }
+    }
+}
+
 rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
                                      const double q_a[6], const double y_guess[6], double y_out[6])
 {
@@ -488,6 +514,17 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
      * step, which needs no IK first stage at y */
     int start_known = data->fk_chord_steps_ok && data->fk_start_valid
                       && memcmp(y_guess, data->fk_start_pose, sizeof data->fk_start_pose) == 0;
+    /* A chain of warm starts (the cascade's periods): keep the start's G_u^-1 and pose for
+     * the next call's first step (secant_step_matrix). */
+    double inverse_before[6][6], pose_before[6];
+    int chain = start_known && data->fk_previous_inverse_valid;
+    if (start_known) {
+        memcpy(inverse_before, data->fk_previous_inverse, sizeof inverse_before);
+        memcpy(pose_before, data->fk_previous_pose, sizeof pose_before);
+        memcpy(data->fk_previous_inverse, data->fk_step_matrix, sizeof inverse_before);
+        memcpy(data->fk_previous_pose, data->fk_start_pose, sizeof pose_before);
+    }
+    data->fk_previous_inverse_valid = start_known;
     for (;;) {
         int trig_known = start_known && data->fk_iterations == 0;
         rss6_status status = trig_known ? RSS6_OK : pose_trig(model, data, y);
@@ -537,6 +574,9 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
             }
             memcpy(data->fk_step_matrix, data->Gu_inv, sizeof data->fk_step_matrix);
             data->fk_step_matrix_valid = 1;
+        }
+        if (trig_known && chain) {
+            secant_step_matrix(data->fk_step_matrix, inverse_before, y, pose_before, residual);
         }
         m6_apply(data->fk_step_matrix, residual, step);
         for (int i = 0; i < RSS6_N_POSE; ++i) {

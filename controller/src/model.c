@@ -155,6 +155,7 @@ void rss6_data_init(rss6_data *data)
     data->fk_iterations = 0;
     data->fk_step_matrix_valid = 0;
     data->fk_start_valid = 0;
+    data->fk_previous_inverse_valid = 0;
     data->fk_chord_steps_ok = 0;
     data->condition_bound_ok = 0;
     data->model_checked = 0;

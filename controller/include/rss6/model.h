@@ -113,6 +113,10 @@ typedef struct rss6_data {
     double fk_step_matrix[RSS6_N_POSE][RSS6_N_POSE]; /* the FK's iteration matrix: G_u^-1 at
                                              * the last pose where an FK evaluated G */
     int fk_step_matrix_valid;               /* 0 until an FK has evaluated G */
+    double fk_previous_pose[RSS6_N_POSE];   /* with chord steps: the converged pose before */
+    double fk_previous_inverse[RSS6_N_POSE][RSS6_N_POSE]; /* fk_start_pose and its G_u^-1 */
+    int fk_previous_inverse_valid;          /* 1: the last FK was warm-started at the result
+                                             * of the one before (a chain) */
     double fk_start_pose[RSS6_N_POSE];      /* the last converged FK pose and its crank */
     double fk_start_crank_sin[RSS6_N_LEGS]; /* angles' sines and cosines: the residual of */
     double fk_start_crank_cos[RSS6_N_LEGS]; /* a next FK warm-started there (chord steps) */
