@@ -136,7 +136,9 @@ def collision(results: np.ndarray, onset_s: float, tracking_mode: int = 0,
     mode = results["controller.mode"].astype(int)
     after = t >= onset_s - 1e-12
     detected = np.flatnonzero(after & (mode != tracking_mode))
-    detect_ms = 1e3 * (t[detected[0]] - onset_s) if detected.size else float("inf")
+    # times are whole ticks: round off the float noise of t - onset (20.000000000000018 ms
+    # is 20 ms, and must pass a 20 ms goal)
+    detect_ms = round(1e3 * (t[detected[0]] - onset_s), 9) if detected.size else float("inf")
     stop_ms = float("inf")
     if detected.size:
         position = _columns(results, "plant.pose", (1, 2, 3))
@@ -146,7 +148,7 @@ def collision(results: np.ndarray, onset_s: float, tracking_mode: int = 0,
             if t[k] + rest_window_s > t[-1]:
                 break
             if np.all(speed[window] <= rest_speed_m_s):
-                stop_ms = 1e3 * (t[k] - onset_s)
+                stop_ms = round(1e3 * (t[k] - onset_s), 9)
                 break
     return {"detect_ms": float(detect_ms), "stop_ms": float(stop_ms),
             "passed": bool(detect_ms <= DETECT_MS_MAX and stop_ms <= STOP_MS_MAX)}

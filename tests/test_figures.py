@@ -52,3 +52,16 @@ def test_a_record_too_coarse_for_the_band_is_named(slow_torque):
     figures = compute_figures({"kind": "id_check", "settle_s": 0.5, "band_s": 0.02}, coarse)
     assert not figures["passed"]
     assert "band_s" in figures["figures_error"] and "0.002" in figures["figures_error"]
+
+
+def test_a_detection_exactly_at_the_goal_passes():
+    # 1 ms ticks: onset at tick 1200, the mode leaves TRACKING at tick 1220 (20 ms), the
+    # platform is at rest from the start; t - onset in floats is 20.000000000000018 ms
+    time_s = np.arange(0, 1400) * 0.001
+    results = np.zeros(time_s.size, dtype=[(n, float) for n in (
+        "time", "controller.mode", "plant.pose[1]", "plant.pose[2]", "plant.pose[3]")])
+    results["time"] = time_s
+    results["controller.mode"][1220:] = 1
+    figures = compute_figures({"kind": "collision", "onset_s": 1.2}, results)
+    assert figures["detect_ms"] == 20.0
+    assert figures["passed"]
