@@ -60,9 +60,9 @@ def tracking(results: np.ndarray, amplitude_m: float, settle_s: float = 0.0,
 
 
 def _band_limited(values: np.ndarray, time_s: np.ndarray, band_s: float
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Centred moving average of `values` (rows at `time_s`) over `band_s`: (centre times,
-    averages) for the rows whose whole window lies inside the record.
+                  ) -> tuple[slice, np.ndarray]:
+    """Centred moving average of `values` (rows at `time_s`) over `band_s`: (the rows whose
+    whole window lies inside the record, their averages).
 
     Raises
     ------
@@ -77,7 +77,7 @@ def _band_limited(values: np.ndarray, time_s: np.ndarray, band_s: float
     kernel = np.full(2 * half + 1, 1.0 / (2 * half + 1))
     averaged = np.column_stack([np.convolve(values[:, j], kernel, "valid")
                                 for j in range(values.shape[1])])
-    return time_s[half:len(time_s) - half], averaged
+    return slice(half, len(time_s) - half), averaged
 
 
 def id_check(results: np.ndarray, settle_s: float = 0.0, band_s: float = 0.0) -> dict:
@@ -100,14 +100,14 @@ def id_check(results: np.ndarray, settle_s: float = 0.0, band_s: float = 0.0) ->
     figures = {"rms_diff_raw_pct": raw_pct, "true_torque_peak_Nm": peak}
     rms_pct = raw_pct
     if band_s > 0.0:
-        centre_s, expected_band = _band_limited(expected, time_s, band_s)
-        _, true_band = _band_limited(true, time_s, band_s)
-        settled = centre_s >= settle_s - 1e-12
+        centre, averaged = _band_limited(np.hstack([expected, true]), time_s, band_s)
+        expected_band, true_band = averaged[:, :len(LEGS)], averaged[:, len(LEGS):]
+        settled = keep[centre]
         if not settled.any():
             raise ValueError(f"id_check: no {band_s} s window ends after t = {settle_s} s")
         rms_pct = 100.0 * float(np.sqrt(np.mean(
             (expected_band[settled] - true_band[settled]) ** 2))) / peak
-        dither_Nm = true[np.searchsorted(time_s, centre_s[settled])] - true_band[settled]
+        dither_Nm = true[centre][settled] - true_band[settled]
         figures["servo_dither_rms_Nm"] = float(np.sqrt(np.mean(dither_Nm ** 2)))
     return {"rms_diff_pct": rms_pct, **figures,
             "passed": bool(rms_pct <= ID_RMS_DIFF_PCT_MAX)}
