@@ -5,8 +5,9 @@
 /* f = m (a_com - g) and n = I alpha + omega x I omega of one body, given I omega and
  * I alpha (B components, I about the COM). */
 static inline void body_wrench(const rss6_model *model, double mass, const double acc_com_B[3],
-                        const double omega_B[3], const double inertia_omega_B[3],
-                        const double inertia_alpha_B[3], double force_B[3], double moment_B[3])
+                               const double omega_B[3], const double inertia_omega_B[3],
+                               const double inertia_alpha_B[3], double force_B[3],
+                               double moment_B[3])
 {
     double gyro[3];
     for (int k = 0; k < 3; ++k) {
@@ -20,7 +21,7 @@ static inline void body_wrench(const rss6_model *model, double mass, const doubl
 
 /* out = (I_t 1 + (I_a - I_t) d d^T) v: a body symmetric about the unit axis d. */
 static inline void axial_inertia_apply(double axial, double transverse, const double d[3],
-                                const double v[3], double out[3])
+                                       const double v[3], double out[3])
 {
     double along = (axial - transverse) * v3_dot(d, v);
     for (int k = 0; k < 3; ++k) {
