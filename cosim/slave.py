@@ -176,6 +176,7 @@ _CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_
 _GET = {kind: f"fmi2Get{kind}" for kind in _CTYPE}
 _SET = {kind: f"fmi2Set{kind}" for kind in _CTYPE}
 _FMI2_WARNING = 1
+_FMI2_TRUE = ctypes.c_int(1)
 
 
 def _raise_failed(function: str, status: int) -> None:
@@ -230,10 +231,16 @@ class FmuSlave(Slave):
                               instanceName=self.name)
         self._callbacks = self._make_callbacks()
         self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
-        # the FMU's functions as fmpy loaded them (argument types set), called without
-        # fmpy's per-call Python wrapper: the get/set/doStep of every step
-        self._native = {name: getattr(self._fmu.dll, name)
+        # The get/set/doStep of every step, called without fmpy's per-call Python wrapper
+        # and without ctypes' argument conversion: function objects of the same loaded
+        # library with no argtypes, each argument passed as the ctypes object of its C type
+        # (`_component`, the value-reference and value arrays, `c_size_t` counts, `c_double`
+        # times), which halves a call's cost (about 1.0 to 0.5 µs).
+        library = ctypes.CDLL(self._fmu.dll._name)
+        self._native = {name: getattr(library, name)
                         for name in ("fmi2DoStep", *_GET.values(), *_SET.values())}
+        self._component = ctypes.c_void_p(self._fmu.component)
+        self._step_start, self._step_size = ctypes.c_double(), ctypes.c_double()
         self._fmu.setupExperiment(startTime=start_time_s, stopTime=stop_time_s)
         if parameters:
             group = self.group(list(parameters))
@@ -245,7 +252,9 @@ class FmuSlave(Slave):
 
     def do_step(self, t_s, dt_s):
         try:
-            status = self._native["fmi2DoStep"](self._fmu.component, t_s, dt_s, 1)
+            self._step_start.value, self._step_size.value = t_s, dt_s
+            status = self._native["fmi2DoStep"](self._component, self._step_start,
+                                                self._step_size, _FMI2_TRUE)
             if status > _FMI2_WARNING:
                 _raise_failed("fmi2DoStep", status)
         except Exception:
@@ -277,13 +286,13 @@ class FmuSlave(Slave):
         arrays = group.fmi_arrays
         if arrays is None:
             arrays = group.fmi_arrays = [
-                [kind, (ctypes.c_uint * len(refs))(*refs), len(refs),
+                [kind, (ctypes.c_uint * len(refs))(*refs), ctypes.c_size_t(len(refs)),
                  (_CTYPE[kind] * len(refs))(), group.slices[kind], None]
                 for kind, refs in group.value_references.items() if kind != "String"]
         return arrays
 
     def get(self, group):
-        component, native = self._fmu.component, self._native
+        component, native = self._component, self._native
         values: list = []
         for entry in group.fmi_arrays or self._arrays(group):
             kind, refs, n, buffer, _, _ = entry
@@ -301,7 +310,7 @@ class FmuSlave(Slave):
     def set(self, group, values):
         """Write `values`; a type whose values equal those its last `set` sent is skipped
         (an FMU input keeps its value), so a group that changed in one type costs one call."""
-        component, native = self._fmu.component, self._native
+        component, native = self._component, self._native
         for entry in group.fmi_arrays or self._arrays(group):
             kind, refs, n, buffer, where, sent = entry
             part = values[where]
