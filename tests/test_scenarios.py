@@ -62,3 +62,17 @@ def test_a_heavier_platform_is_caught_as_a_change(tmp_path):
     differences = compare(read_results(tmp_path / "results.npy"),
                           read_results(REFERENCE_DIR / f"{name}.csv"), scenario.compare)
     assert "plant.pose[3]" in {d.signal for d in differences}
+
+
+def test_the_collision_push_is_classified_as_a_collision(tmp_path):
+    # The 30 ms push: COLLISION_STOP from its detection on, never COMPLIANT. The estimate
+    # outlasts the push (filter decay, the platform's deceleration): 52 ms present on the
+    # plant, which a 50 ms collision window took for an interaction.
+    run_scenario(SCENARIO_DIR / "collision.toml", tmp_path,
+                 sets={"scenario.stop_time_s": str(SHORTENED_S["collision"])})
+    results = read_results(tmp_path / "results.npy")
+    modes = results["controller.mode"].astype(int)
+    changes = [int(m) for i, m in enumerate(modes) if i == 0 or m != modes[i - 1]]
+    assert changes == [0, 1]   # TRACKING, then COLLISION_STOP to the end of the shortened run
+    stop_s = results["time"][modes == 1][0]
+    assert 1.2 < stop_s < 1.22  # detected within 20 ms of the onset
