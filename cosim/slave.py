@@ -236,8 +236,10 @@ class FmuSlave(Slave):
         # library with no argtypes, each argument passed as the ctypes object of its C type
         # (`_component`, the value-reference and value arrays, `c_size_t` counts, `c_double`
         # times), which halves a call's cost (about 1.0 to 0.5 µs).
-        library = ctypes.CDLL(self._fmu.dll._name)
-        self._native = {name: getattr(library, name)
+        # (new function objects on fmpy's own handle: a second CDLL would dlopen the library
+        # again and keep it loaded after fmpy's freeInstance unloads it)
+        library = self._fmu.dll
+        self._native = {name: library._FuncPtr((name, library))
                         for name in ("fmi2DoStep", *_GET.values(), *_SET.values())}
         self._component = ctypes.c_void_p(self._fmu.component)
         self._step_start, self._step_size = ctypes.c_double(), ctypes.c_double()

@@ -74,3 +74,20 @@ def test_set_rounds_non_integer_values_for_integers(bus):
     group = bus.group([f"dxl_present_position[{k}]" for k in range(1, 4)])
     bus.set(group, [2000.4, 2000.6, True])
     assert bus.get(group) == [2000, 2001, 1]
+
+
+def test_end_unloads_a_c_fmus_library():
+    # FmuSlave's calls use fmpy's handle of the library: nothing keeps it loaded after end
+    # (a second dlopen did, for the rest of the process, one copy per run)
+    def mapped(unzip_dir):
+        with open("/proc/self/maps") as maps:   # a deleted file's lines end in "(deleted)"
+            return any(f"{unzip_dir}/binaries/linux64/DynamixelBus.so" in line for line in maps)
+
+    slave = FmuSlave("bus", BUS_FMU)
+    slave.setup(0.0, None, {})
+    slave.start()
+    slave.do_step(0.0, 0.002)
+    unzip_dir = slave._unzip_dir
+    assert mapped(unzip_dir)
+    slave.end()
+    assert not mapped(unzip_dir)
