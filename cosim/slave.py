@@ -7,8 +7,10 @@ FMI call per variable type, not one per variable. `FmuSlave` wraps fmpy's FMU2Sl
 """
 from __future__ import annotations
 
+import atexit
 import collections
 import ctypes
+import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -199,7 +201,7 @@ class FmuSlave(Slave):
     """
 
     def __init__(self, name: str, fmu_path: Path, log_lines: int = 20):
-        from fmpy import extract, read_model_description
+        from fmpy import read_model_description
 
         self.name = name
         self.fmu_path = Path(fmu_path)
@@ -213,7 +215,6 @@ class FmuSlave(Slave):
                                  v.valueReference)
             for v in self.model_description.modelVariables}
         self.log: collections.deque[str] = collections.deque(maxlen=log_lines)
-        self._extract = extract
         self._unzip_dir: str | None = None
         self._fmu = None
         self._failed = False
@@ -225,7 +226,7 @@ class FmuSlave(Slave):
     def setup(self, start_time_s, stop_time_s, parameters):
         from fmpy.fmi2 import FMU2Slave
 
-        self._unzip_dir = self._extract(str(self.fmu_path))
+        self._unzip_dir = _extracted(self.fmu_path)
         self._fmu = FMU2Slave(guid=self.model_description.guid, unzipDirectory=self._unzip_dir,
                               modelIdentifier=self.model_description.coSimulation.modelIdentifier,
                               instanceName=self.name)
@@ -267,17 +268,15 @@ class FmuSlave(Slave):
         fmu, self._fmu = self._fmu, None
         # An instance whose step failed is left allocated and loaded: pythonfmu 0.7.0
         # corrupts the heap when an instance is freed after its Python raised. Others are
-        # freed and unloaded now, while the interpreter is alive (pythonfmu's library
-        # tears down Python objects when it is unloaded; at process exit that is too late).
+        # freed and their library unloaded now, while the interpreter is alive (a
+        # pythonfmu library stays loaded whatever is done, see `_extracted`).
         if fmu is not None and not self._failed:
             for call in (fmu.terminate, fmu.freeInstance):
                 try:
                     call()
                 except Exception:  # noqa: BLE001 - an FMU in error may refuse both
                     pass
-        if self._unzip_dir is not None:
-            shutil.rmtree(self._unzip_dir, ignore_errors=True)
-            self._unzip_dir = None
+        self._unzip_dir = None
 
     # -- values -------------------------------------------------------------------------------
     @staticmethod
@@ -342,6 +341,61 @@ class FmuSlave(Slave):
     def last_log(self) -> str:
         """The FMU's last log messages, one per line (for error reports)."""
         return "\n".join(self.log)
+
+
+# One extraction per FMU file (as it is on disk) and process, removed at exit: pythonfmu
+# 0.7.0's library never unloads (its interpreter thread holds it), so a new extraction per
+# run loaded one more copy of the plant's library per run, for the rest of the process.
+_EXTRACTIONS: dict[tuple, str] = {}
+
+
+def _extracted(fmu_path: Path) -> str:
+    """The folder `fmu_path` is extracted to in this process (extracted on first use)."""
+    from fmpy import extract
+
+    path = Path(fmu_path).resolve()
+    stat = path.stat()
+    key = (str(path), stat.st_size, stat.st_mtime_ns)
+    if key not in _EXTRACTIONS:
+        _EXTRACTIONS[key] = extract(str(path))
+    return _EXTRACTIONS[key]
+
+
+@atexit.register
+def _at_exit() -> None:
+    _finalize_pythonfmu_libraries()
+    for folder in _EXTRACTIONS.values():
+        shutil.rmtree(folder, ignore_errors=True)
+    _EXTRACTIONS.clear()
+
+
+def _finalize_pythonfmu_libraries() -> None:
+    """Release the interpreter state of every loaded pythonfmu library now, while Python runs.
+
+    pythonfmu 0.7.0 keeps it in a static shared pointer and also releases it from a library
+    destructor (`finalizePythonInterpreter`, exported). At process exit the C++ static
+    destructors run first and free it, then the library destructor releases the freed block
+    again (valgrind: invalid read in finalizePythonInterpreter of a block freed in
+    __run_exit_handlers): a write into freed memory in every process that ran a pythonfmu
+    FMU, seen as "free(): corrupted unsorted chunks" or "corrupted double-linked list" when
+    a Dask worker or a test process exited. Calling it here first leaves both exit-time
+    releases an empty pointer. The libraries are found by their FMU path in the process's
+    mappings (fmpy's own runs load their copies too) and opened without loading.
+    """
+    try:
+        with open("/proc/self/maps") as maps:
+            paths = {line.split(None, 5)[5].strip().removesuffix(" (deleted)")
+                     for line in maps if "/binaries/linux64/" in line}
+    except OSError:
+        return
+    for path in paths:
+        try:
+            library = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+        except OSError:
+            continue
+        finalize = getattr(library, "finalizePythonInterpreter", None)
+        if finalize is not None:
+            finalize()
 
 
 # fmpy's native logger proxy keeps one Python logger for the whole process, so messages are

@@ -1,5 +1,10 @@
 """The master's per-step exchange: input plans (runs of links copied as slices) and
-FmuSlave's get/set on preallocated arrays, skipping a type whose values did not change."""
+FmuSlave's get/set on preallocated arrays, skipping a type whose values did not change;
+what FmuSlave leaves loaded, and what is left at process exit."""
+import os
+import subprocess
+import sys
+
 import pytest
 
 from cosim.execution import Execution
@@ -91,3 +96,22 @@ def test_end_unloads_a_c_fmus_library():
     assert mapped(unzip_dir)
     slave.end()
     assert not mapped(unzip_dir)
+
+
+def test_a_process_that_ran_the_plant_fmu_exits_without_touching_freed_memory(tmp_path):
+    # pythonfmu 0.7.0 frees its interpreter state twice at process exit (a static
+    # destructor, then its library destructor); cosim.slave releases it first, at Python's
+    # exit. Valgrind sees the exit itself: no access to freed memory from that destructor,
+    # no invalid write or free anywhere (its only reports are glibc's own dlopen reads).
+    script = tmp_path / "plant_once.py"
+    script.write_text(
+        "from cosim.slave import FmuSlave\n"
+        "from rss6.paths import FMU_BUILD_DIR\n"
+        "slave = FmuSlave('plant', FMU_BUILD_DIR / 'Rss6Plant.fmu')\n"
+        "slave.setup(0.0, 1.0, {})\nslave.start()\nslave.do_step(0.0, 0.001)\nslave.end()\n")
+    run = subprocess.run(["valgrind", "-q", "--num-callers=8", sys.executable, str(script)],
+                         capture_output=True, text=True, timeout=600,
+                         env={**os.environ, "PYTHONMALLOC": "malloc"})
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "finalizePythonInterpreter" not in run.stderr
+    assert "Invalid write" not in run.stderr and "Invalid free" not in run.stderr
