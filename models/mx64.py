@@ -439,7 +439,8 @@ class ServoBank:
             dampings.append(damping)
         return offsets, dampings
 
-    def status_registers(self, qdot_rad_s: list, current_A: list) -> tuple[list, list, list]:
+    def status_registers(self, qdot_rad_s: list, current_A: list,
+                         sensed_current_A: list | None = None) -> tuple[list, list, list]:
         """Present speed, present load and current registers of each servo in one pass.
 
         The values of :func:`speed_register`, :func:`load_register` and
@@ -452,6 +453,9 @@ class ServoBank:
         ----------
         qdot_rad_s, current_A : list of float
             Joint speeds and joint-side motor currents, one per servo.
+        sensed_current_A : list of float, optional
+            The current as the servo's current sense reads it, for the current register
+            (default ``current_A``; the plant adds its current-sense noise here).
 
         Returns
         -------
@@ -459,9 +463,11 @@ class ServoBank:
         """
         speed_unit, load_unit = self.speed_unit, self.load_unit
         limit, current_unit = self.current_limit, self.current_unit
+        sensed_current_A = current_A if sensed_current_A is None else sensed_current_A
         speed_out, load_out, current_out = [], [], []
         try:   # (x < 0) == positive: x is negative in the servo's sense (x nonzero)
-            for positive, speed, current in zip(self.positive_sense, qdot_rad_s, current_A):
+            for positive, speed, current, sensed in zip(self.positive_sense, qdot_rad_s,
+                                                        current_A, sensed_current_A):
                 magnitude = round(abs(speed) / speed_unit)
                 speed_out.append((MAGNITUDE_MAX if magnitude > MAGNITUDE_MAX else magnitude)
                                  + (DIRECTION_BIT if magnitude and (speed < 0.0) == positive
@@ -470,12 +476,12 @@ class ServoBank:
                 load_out.append((MAGNITUDE_MAX if magnitude > MAGNITUDE_MAX else magnitude)
                                 + (DIRECTION_BIT if magnitude and (current < 0.0) == positive
                                    else 0))
-                current_lsb = round(current / current_unit)
+                current_lsb = round(sensed / current_unit)
                 register = CURRENT_ZERO + current_lsb if positive else CURRENT_ZERO - current_lsb
                 current_out.append(0 if register < 0 else REGISTER_MAX if register > REGISTER_MAX
                                    else register)
         except (ValueError, OverflowError):      # round() of NaN or infinity
             return (speed_register(qdot_rad_s, self.servo).tolist(),
                     load_register(current_A, self.motor, self.servo).tolist(),
-                    current_register(current_A, self.servo).tolist())
+                    current_register(sensed_current_A, self.servo).tolist())
         return speed_out, load_out, current_out

@@ -889,11 +889,10 @@ class Rss6PlantSim:
         values = self._values
         rate, current = self._servo_state()
         values["dxl_present_position"] = self._present_ticks.tolist()
+        sensed = current if self.current_noise_A == 0.0 else [   # noise before quantisation
+            i + noise for i, noise in zip(current, self._current_noise_sample_A)]
         (values["dxl_present_speed"], values["dxl_present_load"],
-         values["dxl_current"]) = self._servo_bank.status_registers(rate, current)
-        if self.current_noise_A > 0.0:    # the sensed current, noise added before quantisation
-            values["dxl_current"] = mx64.current_register(
-                np.add(current, self._current_noise_sample_A), self.servo).tolist()
+         values["dxl_current"]) = self._servo_bank.status_registers(rate, current, sensed)
 
     def _platform_outputs(self) -> None:
         self._values["pose"], self._values["twist"] = self._platform_state()

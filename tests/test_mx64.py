@@ -114,6 +114,9 @@ def test_status_registers_equal_the_array_conversions(constants):
         assert speed == mx64.speed_register(qdot, servo).tolist()
         assert load == mx64.load_register(current, motor, servo).tolist()
         assert current_register == mx64.current_register(current, servo).tolist()
+        sensed = current + rng.normal(0.0, 3 * servo.current_unit_A, 6)   # the current sense's
+        with_sensed = bank.status_registers(qdot.tolist(), current.tolist(), sensed.tolist())
+        assert with_sensed == (speed, load, mx64.current_register(sensed, servo).tolist())
     saturated = bank.status_registers([50.0] * 6, [-1e3] * 6)
     assert {v & mx64.MAGNITUDE_MAX for v in saturated[0]} == {mx64.MAGNITUDE_MAX}
     assert set(saturated[2]) <= {0, mx64.REGISTER_MAX}
