@@ -5,8 +5,8 @@ Figures:
 
 - ``realtime_factor``: simulated / wall time of `track_circle` (10 s; 2 s with ``--quick``).
 - ``master_overhead_fraction``: share of that wall time outside the FMUs' doStep calls; it
-  splits into ``fmu_exchange_fraction`` (inside the FMUs' get/set calls) and
-  ``master_own_fraction`` (the master's own Python).
+  splits into ``fmu_exchange_fraction`` (inside the FMUs' get/set calls; per component
+  ``exchange_<component>_fraction``) and ``master_own_fraction`` (the master's own Python).
 - ``vs_fmpy_ssp_ratio``: our wall time / fmpy.ssp.simulate_ssp's for the default system's
   `.ssd` with its three real FMUs, same step (2 ms: the bus's and controller's period, fmpy
   has one step for all) and scheme (Jacobi, every connector zero before the first step; the
@@ -52,6 +52,8 @@ def measure(args) -> dict:
     }
     for name, seconds in summary["step_wall_time_s"].items():
         figures[f"do_step_{name}_s"] = seconds
+    for name, seconds in summary["exchange_wall_time_s"].items():
+        figures[f"exchange_{name}_fraction"] = seconds / summary["wall_time_s"]
     figures["realtime_factor_target_met"] = summary["realtime_factor"] >= 2.0
     figures["master_overhead_target_met"] = summary["master_overhead_fraction"] <= 0.10
 
