@@ -151,6 +151,20 @@ def test_slow_bus_costs_a_measurement_period():
     assert slow.measurement_periods == math.ceil(slow.cycle_s / 0.002)
 
 
+def test_jacobi_delays_the_command_by_a_period_and_a_plant_step(robot):
+    # the bus writes the goal of the controller's previous step and the plant reads it at its
+    # first tick after that bus step; the measurement path is the same under both schemes
+    seidel, jacobi = bus_delays(robot), bus_delays(robot, "jacobi", 0.001)
+    assert jacobi.command_s == pytest.approx(robot["bus.control_period_s"] + 0.001)
+    assert (jacobi.measurement_periods, jacobi.cycle_s) == (seidel.measurement_periods,
+                                                            seidel.cycle_s)
+    assert (seidel.algorithm, jacobi.algorithm) == ("gauss-seidel", "jacobi")
+    with pytest.raises(AnalysisError, match="plant's step"):
+        bus_delays(robot, "jacobi")
+    with pytest.raises(AnalysisError, match="unknown algorithm 'euler'"):
+        bus_delays(robot, "euler")
+
+
 def test_bad_inputs_raise_named_errors(robot, setup):
     motor, servo, delays, period = setup
     axis = axis_impedances(robot, robot.home_pose)[0]

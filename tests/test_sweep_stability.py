@@ -74,6 +74,19 @@ def test_co_simulated_push_settles_where_the_analysis_predicts(damping_Ns_m, sta
             else outcome["wrench_std_N"] > 10.0 * WRENCH_STD_N)
 
 
+@pytest.mark.parametrize("algorithm, stable", [("gauss-seidel", True), ("jacobi", False)])
+def test_the_prediction_follows_the_coupling_scheme(algorithm, stable):
+    # K = 300 N/m, D = 8 N s/m: inside the stable region under Gauss-Seidel (boundary
+    # D = 5.5), outside it under Jacobi, whose command arrives a period and a plant step
+    # later (boundary D = 10.5); the co-simulation with each scheme does what the analysis
+    # says for that scheme.
+    sets = {MASS_X: "0.1", STIFFNESS_X: "300.0", DAMPING_X: "8.0",
+            "scenario.stop_time_s": "1.2", "scenario.algorithm": algorithm}
+    outcome = impedance_stability(PUSH, sets, {})
+    assert outcome["stable"] is stable
+    assert outcome["predicted_stable"] is stable
+
+
 def test_agreement_share_counts_successful_runs_only():
     records = [{"status": "ok", "stable": True, "predicted": True},
                {"status": "ok", "stable": False, "predicted": True},

@@ -135,15 +135,17 @@ COLLISION_STOP_MODE, COMPLIANT_MODE = 1, 2     # controller `mode` output (docs/
 
 
 def impedance_step_agreement(robot: RobotParams, out_dir: Path | None = None,
-                             stop_time_s: float | None = None) -> StepComparison:
+                             stop_time_s: float | None = None,
+                             algorithm: str = "gauss-seidel") -> StepComparison:
     """Co-simulated against predicted response of the platform to a step force along x.
 
     Runs ``impedance_step.toml`` through the master (controller, bus and plant FMUs; the
-    plant without Coulomb friction, which the linear model leaves out) and predicts the same
-    run with :func:`simulate_impedance_response`, with the stop and the impedance layer
-    engaged where the co-simulated controller entered COLLISION_STOP and COMPLIANT (the
-    force monitor's thresholds and timers are not part of the linear model). Both responses
-    start at the force step.
+    plant without Coulomb friction, which the linear model leaves out) with the coupling
+    scheme `algorithm`, and predicts the same run with :func:`simulate_impedance_response`
+    and that scheme's delays, with the stop and the impedance layer engaged where the
+    co-simulated controller entered COLLISION_STOP and COMPLIANT (the force monitor's
+    thresholds and timers are not part of the linear model). Both responses start at the
+    force step.
     """
     from cosim.runner import run_scenario        # the master loads FMUs: only here
     from cosim.scenario import load_scenario
@@ -151,8 +153,10 @@ def impedance_step_agreement(robot: RobotParams, out_dir: Path | None = None,
     scenario = load_scenario(IMPEDANCE_SCENARIO)
     signal = next(s for s in scenario.signals if s["target"] == "plant.ext_force[1]")
     force_N, onset_s = float(signal["after"]), float(signal["at_s"])
-    sets = {} if stop_time_s is None else {"scenario.stop_time_s": str(stop_time_s)}
-    run_scenario(IMPEDANCE_SCENARIO, out_dir, sets=sets)
+    sets = {"scenario.algorithm": algorithm}
+    if stop_time_s is not None:
+        sets["scenario.stop_time_s"] = str(stop_time_s)
+    summary = run_scenario(IMPEDANCE_SCENARIO, out_dir, sets=sets)
     results = np.load(Path(out_dir) / "results.npy")
     time_s = results["time"]
     onset = int(np.argmax(time_s >= onset_s - 1e-9))
@@ -167,7 +171,7 @@ def impedance_step_agreement(robot: RobotParams, out_dir: Path | None = None,
         raise AnalysisError("impedance_step_agreement: the scenario must record every "
                             f"control period ({period_s} s)")
     motor, servo = MotorConstants.from_robot(robot), ServoConstants.from_robot(robot)
-    delays = bus_delays(robot)
+    delays = bus_delays(robot, algorithm, summary["steps_s"]["plant"])
     axis = axis_impedances(robot, robot.home_pose)[0]
     force = np.full(len(time_s) - onset, force_N)
     # A recorded row holds the outputs as they were at its time, i.e. of the controller step

@@ -11,6 +11,9 @@ from cosim.analysis import report
 from cosim.analysis.agreement import impedance_step_agreement, servo_step_agreement
 from cosim.analysis.impedance_loop import axis_impedances, bus_delays
 from cosim.analysis.inertia import load_inertia_range
+from cosim.execution import ALGORITHMS
+from cosim.paths import DEFAULT_SYSTEM
+from cosim.ssd import read_ssd
 from models.params import load_robot
 from rss6.paths import REPO_ROOT
 
@@ -26,6 +29,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "(default out/analysis)")
     parser.add_argument("--robot", type=Path, default=None,
                         help="parameter file (default models/robot.toml)")
+    parser.add_argument("--algorithm", choices=ALGORITHMS, default="gauss-seidel",
+                        help="the master's coupling scheme the loop delays are for "
+                             "(default gauss-seidel, the scenarios' default; jacobi adds a "
+                             "control period and a plant step to the command)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -33,7 +40,8 @@ def run(args: argparse.Namespace) -> int:
     out_dir = args.out
     out_dir.mkdir(parents=True, exist_ok=True)
     inertias = load_inertia_range(robot)
-    delays = bus_delays(robot)
+    plant_step_s = read_ssd(DEFAULT_SYSTEM).components["plant"].step_s
+    delays = bus_delays(robot, args.algorithm, plant_step_s)
     print("servo loop ...", flush=True)
     servo = report.servo_figures(robot, inertias)
     print("impedance loops ...", flush=True)
@@ -41,7 +49,8 @@ def run(args: argparse.Namespace) -> int:
     print("agreement with simulation (plant, then co-simulation) ...", flush=True)
     servo_step = servo_step_agreement(robot)
     with tempfile.TemporaryDirectory(prefix="rss6-analyse-") as scratch:
-        impedance_step = impedance_step_agreement(robot, Path(scratch))
+        impedance_step = impedance_step_agreement(robot, Path(scratch),
+                                                  algorithm=args.algorithm)
     figures = {"servo": servo, "impedance": impedance,
                "sim_agreement": {"servo": servo_step.figures(),
                                  "impedance": impedance_step.figures(),

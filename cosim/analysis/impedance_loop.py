@@ -78,13 +78,17 @@ class BusDelays:
     The bus publishes at communication points (docs/bus.md): readings taken at a cycle's
     start reach ``position``/``current`` at the end of the first bus step that ends after
     the cycle time, so the controller uses them one period later (more if the cycle is
-    longer than the period). Goals reach ``dxl_goal_position`` at the end of the bus step
-    that wrote them, and the master's Gauss–Seidel order (controller → bus → plant in one
-    tick, docs/master.md) hands that end-of-step value to the plant stepping in the same
-    tick: a goal the controller computes in a period drives the servos' PID from that
-    period's start (checked on a recording: ``plant.dxl_goal_position`` changes in the tick
-    whose controller step produced the goal). The command delay is therefore zero; the
-    SYNC_WRITE's wire time (about 0.2 ms) is not resolved.
+    longer than the period), under either coupling scheme. Goals reach
+    ``dxl_goal_position`` at the end of the bus step that wrote them. The master's
+    Gauss–Seidel order (controller → bus → plant in one tick, docs/master.md) hands that
+    end-of-step value to the plant stepping in the same tick: a goal the controller computes
+    in a period drives the servos' PID from that period's start (checked on a recording:
+    ``plant.dxl_goal_position`` changes in the tick whose controller step produced the
+    goal). The command delay is then zero; the SYNC_WRITE's wire time (about 0.2 ms) is not
+    resolved. Under Jacobi every component reads what the others had before the tick: the
+    bus writes the goal of the controller's previous step, and the plant reads it at its
+    first tick after that bus step, so the command delay is one control period plus one
+    plant step (3 ms with the default system).
 
     Attributes
     ----------
@@ -94,20 +98,42 @@ class BusDelays:
         Whole control periods between the servo state and the controller's use of it.
     cycle_s : float
         The bus FMU's ``cycle_time``.
+    algorithm : str
+        The coupling scheme these delays are for.
     """
 
     command_s: float
     measurement_periods: int
     cycle_s: float
+    algorithm: str = "gauss-seidel"
 
 
-def bus_delays(robot: RobotParams) -> BusDelays:
-    """The delays of :class:`BusDelays` for a bus stepping at ``bus.control_period_s``."""
+def bus_delays(robot: RobotParams, algorithm: str = "gauss-seidel",
+               plant_step_s: float | None = None) -> BusDelays:
+    """The delays of :class:`BusDelays` for a bus stepping at ``bus.control_period_s``.
+
+    Parameters
+    ----------
+    algorithm : {"gauss-seidel", "jacobi"}
+        The master's coupling scheme (``scenario.algorithm``).
+    plant_step_s : float, optional
+        The plant's step in the system, needed for ``"jacobi"``.
+    """
     period_s = float(robot["bus.control_period_s"])
+    if algorithm == "gauss-seidel":
+        command_s = 0.0
+    elif algorithm == "jacobi":
+        if plant_step_s is None or not plant_step_s > 0.0:
+            raise AnalysisError(f"bus_delays: the Jacobi scheme needs the plant's step, "
+                                f"got {plant_step_s}")
+        command_s = period_s + float(plant_step_s)
+    else:
+        raise AnalysisError(f"bus_delays: unknown algorithm {algorithm!r}; expected "
+                            "'gauss-seidel' or 'jacobi'")
     cycle_s = measured_bus_cycle_s(robot)
-    return BusDelays(command_s=0.0,
+    return BusDelays(command_s=command_s,
                      measurement_periods=max(1, math.ceil(cycle_s / period_s - 1e-9)),
-                     cycle_s=cycle_s)
+                     cycle_s=cycle_s, algorithm=algorithm)
 
 
 @dataclass(frozen=True)

@@ -152,6 +152,7 @@ def impedance_figures(robot: RobotParams, delays: BusDelays) -> dict:
             "delay_scan_max_s": MAX_MEASUREMENT_PERIODS * period_s,
             "mass": [a.mass for a in axes], "damping": [a.damping for a in axes],
             "stiffness": [a.stiffness for a in axes],
+            "coupling": delays.algorithm,
             "bus_cycle_time_s": delays.cycle_s, "command_delay_s": delays.command_s,
             "measurement_delay_s": delays.measurement_periods * period_s,
             "gain_margin_target": IMPEDANCE_GAIN_MARGIN_TARGET, **rows,
@@ -324,7 +325,8 @@ def write_report(figures: dict, plots: list[tuple[str, str]], out_dir: Path) -> 
         f"{servo['design']['parameter_file_uses_it']}", "",
         "## Impedance loop per axis (M, D, K on the closed servo loop, period "
         f"{imp['period_s'] * 1e3:.0f} ms, bus cycle {imp['bus_cycle_time_s'] * 1e6:.0f} µs: "
-        f"command delay {imp['command_delay_s'] * 1e3:.0f} ms, measurement delay "
+        f"command delay {imp['command_delay_s'] * 1e3:.0f} ms under the master's "
+        f"{imp['coupling']} coupling, measurement delay "
         f"{imp['measurement_delay_s'] * 1e3:.0f} ms)", "",
         "m, b = the robot's task inertia and viscous friction along the axis, which the "
         "estimate adds to the layer's M and D; ζ apparent = (D + b) / 2√(K(M + m)); impedance "

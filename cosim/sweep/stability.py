@@ -70,17 +70,20 @@ def impedance_axes(sets: Mapping[str, str]) -> list[int]:
     return sorted(axes) if axes else list(range(6))
 
 
-def predicted_stable(sets: Mapping[str, str]) -> bool:
+def predicted_stable(sets: Mapping[str, str], algorithm: str = "gauss-seidel",
+                     plant_step_s: float | None = None) -> bool:
     """The analysis's verdict: the impedance loop of each axis the run sets
     (:func:`impedance_axes`) is stable at the home pose with the run's controller parameters
-    and the bus's delays (:func:`cosim.analysis.impedance_loop.bus_delays`)."""
+    and the bus's delays under the run's coupling scheme (`algorithm`, and the plant's step
+    for Jacobi; :func:`cosim.analysis.impedance_loop.bus_delays`)."""
     from cosim.analysis.impedance_loop import axis_impedances, bus_delays, impedance_closed_loop
     from cosim.analysis.margins import is_stable
     from models.mx64 import MotorConstants, ServoConstants
 
     robot = load_robot(overrides=controller_overrides(sets))
     motor, servo = MotorConstants.from_robot(robot), ServoConstants.from_robot(robot)
-    delays, period_s = bus_delays(robot), robot["bus.control_period_s"]
+    delays = bus_delays(robot, algorithm, plant_step_s)
+    period_s = robot["bus.control_period_s"]
     axes = axis_impedances(robot, robot.home_pose)
     return all(is_stable(impedance_closed_loop(motor, servo, axes[i], delays.command_s,
                                                delays.measurement_periods, period_s))
@@ -124,7 +127,8 @@ def impedance_stability(scenario: Path, sets: Mapping[str, str],
         oscillating or diverging loop shows there, a slow but steady approach to F/K does
         not), ``wrench_std_N`` (largest force deviation), ``settle_band_mm`` and
         ``settle_band_mrad`` (largest position and angle peak-to-peak, for the plots) and
-        ``predicted_stable`` (:func:`predicted_stable`).
+        ``predicted_stable`` (:func:`predicted_stable`, for the run's coupling scheme and
+        plant step).
     """
     with tempfile.TemporaryDirectory(prefix="rss6-stability-") as scratch:
         summary = dict(run_scenario(scenario, sets, swaps, out_dir=Path(scratch)))
@@ -137,4 +141,5 @@ def impedance_stability(scenario: Path, sets: Mapping[str, str],
             "settle_band_mm": 1e3 * float(spread[:3].max()),
             "settle_band_mrad": 1e3 * float(spread[3:].max()),
             "wrench_std_N": float(wrench_std[:3].max()),
-            "predicted_stable": predicted_stable(sets)}
+            "predicted_stable": predicted_stable(sets, summary["algorithm"],
+                                                 summary["steps_s"]["plant"])}
