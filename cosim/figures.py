@@ -127,12 +127,23 @@ def wrench_static(results: np.ndarray, settle_s: float = 0.0,
             "passed": bool(error_pct <= max_error_pct_allowed)}
 
 
-def collision(results: np.ndarray, onset_s: float, tracking_mode: int = 0,
+def collision(results: np.ndarray, onset_s: float | None = None,
+              onset_signal: str | None = None, tracking_mode: int = 0,
               rest_speed_m_s: float = 2e-3, rest_window_s: float = 0.02) -> dict:
     """Detection delay (mode leaves `tracking_mode`) and time to rest (platform speed below
     `rest_speed_m_s` for `rest_window_s`, first reached after the detection) after the force
-    onset, ms (SPEC: collision)."""
+    onset, ms (SPEC: collision). The onset is `onset_s` (a scripted push), or the first
+    recorded time the 3-vector `onset_signal` is nonzero (an obstacle's contact force,
+    ``"plant.contact_force"``)."""
     t = results["time"]
+    if (onset_s is None) == (onset_signal is None):
+        raise ValueError("collision figures need onset_s or onset_signal, not both")
+    if onset_signal is not None:
+        touching = np.flatnonzero(np.any(_columns(results, onset_signal, (1, 2, 3)) != 0.0,
+                                         axis=1))
+        if not touching.size:
+            raise ValueError(f"collision figures: {onset_signal} is zero all run (no contact)")
+        onset_s = float(t[touching[0]])
     mode = results["controller.mode"].astype(int)
     after = t >= onset_s - 1e-12
     detected = np.flatnonzero(after & (mode != tracking_mode))

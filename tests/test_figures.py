@@ -65,3 +65,38 @@ def test_a_detection_exactly_at_the_goal_passes():
     figures = compute_figures({"kind": "collision", "onset_s": 1.2}, results)
     assert figures["detect_ms"] == 20.0
     assert figures["passed"]
+
+
+def contact_results(contact_from_tick):
+    """1 ms ticks, the mode leaving TRACKING at tick 650, at rest throughout; a contact force
+    along -x from `contact_from_tick` on (None: no contact)."""
+    time_s = np.arange(0, 900) * 0.001
+    names = ["time", "controller.mode", "plant.pose[1]", "plant.pose[2]", "plant.pose[3]",
+             "plant.contact_force[1]", "plant.contact_force[2]", "plant.contact_force[3]"]
+    results = np.zeros(time_s.size, dtype=[(n, float) for n in names])
+    results["time"] = time_s
+    results["controller.mode"][650:] = 1
+    if contact_from_tick is not None:
+        results["plant.contact_force[1]"][contact_from_tick:] = -5.0
+    return results
+
+
+def test_an_obstacle_collision_counts_from_the_first_contact():
+    figures = compute_figures({"kind": "collision", "onset_signal": "plant.contact_force"},
+                              contact_results(633))
+    assert figures["detect_ms"] == 17.0
+    assert figures["passed"]
+    late = compute_figures({"kind": "collision", "onset_signal": "plant.contact_force"},
+                           contact_results(629))
+    assert late["detect_ms"] == 21.0 and not late["passed"]
+
+
+def test_collision_figures_name_a_missing_or_ambiguous_onset():
+    no_contact = compute_figures({"kind": "collision", "onset_signal": "plant.contact_force"},
+                                 contact_results(None))
+    assert "no contact" in no_contact["figures_error"] and not no_contact["passed"]
+    both = compute_figures({"kind": "collision", "onset_s": 0.6,
+                            "onset_signal": "plant.contact_force"}, contact_results(633))
+    assert "not both" in both["figures_error"]
+    neither = compute_figures({"kind": "collision"}, contact_results(633))
+    assert "onset_s or onset_signal" in neither["figures_error"]
