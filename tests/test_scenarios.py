@@ -6,6 +6,7 @@ scenario's ``[compare]`` tolerances, so a real change of behaviour fails here.
 """
 import json
 
+import numpy as np
 import pytest
 
 from cosim import run_scenario
@@ -20,6 +21,7 @@ SHORTENED_S = {
     "id_check": 1.7,
     "wrench_static": 1.7,
     "collision": 1.4,
+    "collision_obstacle": 0.9,
     "comply_platform": 1.2,
     "comply_body": 1.2,
 }
@@ -76,3 +78,19 @@ def test_the_collision_push_is_classified_as_a_collision(tmp_path):
     assert changes == [0, 1]   # TRACKING, then COLLISION_STOP to the end of the shortened run
     stop_s = results["time"][modes == 1][0]
     assert 1.2 < stop_s < 1.22  # detected within 20 ms of the onset
+
+
+def test_an_obstacle_on_the_path_is_detected_along_its_contact_force(tmp_path):
+    # The circle runs a platform anchor into a sphere: detected within SPEC's 20 ms of the
+    # first contact, at rest within 100 ms, and the estimate at the detection points along
+    # the contact force (the filtered estimate still lags its size).
+    summary = run_scenario(SCENARIO_DIR / "collision_obstacle.toml", tmp_path,
+                           sets={"scenario.stop_time_s": str(SHORTENED_S["collision_obstacle"])})
+    assert summary["detect_ms"] <= 20.0 and summary["stop_ms"] <= 100.0 and summary["passed"]
+    results = read_results(tmp_path / "results.npy")
+    k = int(np.flatnonzero(results["controller.mode"].astype(int) == 1)[0])
+    estimate = np.array([results[f"controller.wrench_est[{i}]"][k] for i in (1, 2, 3)])
+    contact = np.array([results[f"plant.contact_force[{i}]"][k] for i in (1, 2, 3)])
+    assert np.linalg.norm(contact) > 0.0
+    cosine = estimate @ contact / (np.linalg.norm(estimate) * np.linalg.norm(contact))
+    assert cosine > np.cos(np.radians(15.0))
