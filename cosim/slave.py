@@ -63,6 +63,7 @@ class VariableGroup:
                 self.value_references[kind] = refs
                 start += len(refs)
 
+        self.strings = "String" in self.value_references
         self.fmi_arrays: list[list] | None = None  # FmuSlave's ctypes arrays, per type
 
     def __len__(self) -> int:
@@ -278,31 +279,32 @@ class FmuSlave(Slave):
         self._unzip_dir = None
 
     # -- values -------------------------------------------------------------------------------
-    @staticmethod
-    def _arrays(group: VariableGroup) -> list[list]:
+    def _arrays(self, group: VariableGroup) -> list[list]:
         """Per type but String: [type, ctypes value-reference array, count, value array, slice
-        of the group's values, the values the last `set` sent (None: not known)]; built once
-        and kept on `group`."""
+        of the group's values, the values the last `set` sent (None: not known), this FMU's
+        get and set function for the type, whether it is Boolean]; built once and kept on
+        `group` (a group belongs to the slave that made it)."""
         arrays = group.fmi_arrays
         if arrays is None:
             arrays = group.fmi_arrays = [
                 [kind, (ctypes.c_uint * len(refs))(*refs), ctypes.c_size_t(len(refs)),
-                 (_CTYPE[kind] * len(refs))(), group.slices[kind], None]
+                 (_CTYPE[kind] * len(refs))(), group.slices[kind], None,
+                 self._native[_GET[kind]], self._native[_SET[kind]], kind == "Boolean"]
                 for kind, refs in group.value_references.items() if kind != "String"]
         return arrays
 
     def get(self, group):
-        component, native = self._component, self._native
+        component = self._component
         values: list = []
         for entry in group.fmi_arrays or self._arrays(group):
-            kind, refs, n, buffer, _, _ = entry
-            status = native[_GET[kind]](component, refs, n, buffer)
+            buffer = entry[3]
+            status = entry[6](component, entry[1], entry[2], buffer)
             if status > _FMI2_WARNING:
-                _raise_failed(_GET[kind], status)
+                _raise_failed(_GET[entry[0]], status)
             entry[5] = None                    # what was read may differ from what was
                                                # sent (rounded, clipped): send again
-            values += buffer[:] if kind != "Boolean" else list(map(bool, buffer))
-        if "String" in group.value_references:
+            values += list(map(bool, buffer)) if entry[8] else buffer[:]
+        if group.strings:
             values.extend(s.decode("utf-8") if isinstance(s, bytes) else s
                           for s in self._fmu.getString(group.value_references["String"]))
         return values
@@ -310,25 +312,25 @@ class FmuSlave(Slave):
     def set(self, group, values):
         """Write `values`; a type whose values equal those its last `set` sent is skipped
         (an FMU input keeps its value), so a group that changed in one type costs one call."""
-        component, native = self._component, self._native
+        component = self._component
         for entry in group.fmi_arrays or self._arrays(group):
-            kind, refs, n, buffer, where, sent = entry
-            part = values[where]
-            if kind == "Boolean":
+            part = values[entry[4]]
+            if entry[8]:
                 part = list(map(_truthy, part))    # bools: ctypes stores them as 1 and 0
-            if part == sent:
+            if part == entry[5]:
                 continue
+            buffer = entry[3]
             try:
                 buffer[:] = part               # ints and floats as they are
             except TypeError:                  # ctypes takes no float for an Integer
-                buffer[:] = [int(round(float(v))) for v in part] if kind == "Integer" \
+                buffer[:] = [int(round(float(v))) for v in part] if entry[0] == "Integer" \
                     else [float(v) for v in part]
             entry[5] = None                    # not known to be sent until the call succeeds
-            status = native[_SET[kind]](component, refs, n, buffer)
+            status = entry[7](component, entry[1], entry[2], buffer)
             if status > _FMI2_WARNING:
-                _raise_failed(_SET[kind], status)
+                _raise_failed(_SET[entry[0]], status)
             entry[5] = part
-        if "String" in group.value_references:
+        if group.strings:
             self._fmu.setString(group.value_references["String"],
                                 [str(v) for v in values[group.slices["String"]]])
 
