@@ -13,7 +13,7 @@ OUT ?= out
 
 # Each component adds its artefacts to BUILD_TARGETS in its own build.mk.
 BUILD_TARGETS :=
-include $(sort $(wildcard controller/build.mk fmus/*/build.mk))
+include $(sort $(wildcard controller/build.mk cosim/build.mk fmus/*/build.mk))
 
 .PHONY: setup run test clean
 .DEFAULT_GOAL := run

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
+from cosim._fmi_calls import TypeCall
+
 VARIABLE_TYPES = ("Real", "Integer", "Boolean", "String")
 
 
@@ -64,7 +66,7 @@ class VariableGroup:
                 start += len(refs)
 
         self.strings = "String" in self.value_references
-        self.fmi_arrays: list[list] | None = None  # FmuSlave's ctypes arrays, per type
+        self.fmi_calls: list | None = None  # FmuSlave's per-type calls
 
     def __len__(self) -> int:
         return len(self.names)
@@ -175,9 +177,9 @@ class MockSlave(Slave):
         self.ended = True
 
 
-_CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
-_GET = {kind: f"fmi2Get{kind}" for kind in _CTYPE}
-_SET = {kind: f"fmi2Set{kind}" for kind in _CTYPE}
+_KIND_CODES = {"Real": 0, "Integer": 1, "Boolean": 2}     # cosim._fmi_calls.TypeCall's kind
+_GET = {kind: f"fmi2Get{kind}" for kind in _KIND_CODES}
+_SET = {kind: f"fmi2Set{kind}" for kind in _KIND_CODES}
 _FMI2_WARNING = 1
 _FMI2_TRUE = ctypes.c_int(1)
 
@@ -279,31 +281,26 @@ class FmuSlave(Slave):
         self._unzip_dir = None
 
     # -- values -------------------------------------------------------------------------------
-    def _arrays(self, group: VariableGroup) -> list[list]:
-        """Per type but String: [type, ctypes value-reference array, count, value array, slice
-        of the group's values, the values the last `set` sent (None: not known), this FMU's
-        get and set function for the type, whether it is Boolean]; built once and kept on
-        `group` (a group belongs to the slave that made it)."""
-        arrays = group.fmi_arrays
-        if arrays is None:
-            arrays = group.fmi_arrays = [
-                [kind, (ctypes.c_uint * len(refs))(*refs), ctypes.c_size_t(len(refs)),
-                 (_CTYPE[kind] * len(refs))(), group.slices[kind], None,
-                 self._native[_GET[kind]], self._native[_SET[kind]], kind == "Boolean"]
+    def _calls(self, group: VariableGroup) -> list:
+        """Per type but String: (a `cosim._fmi_calls.TypeCall` on this FMU's get and set
+        function of the type, the type's first position in the group's values); built once
+        and kept on `group` (a group belongs to the slave that made it)."""
+        calls = group.fmi_calls
+        if calls is None:
+            address = lambda function: ctypes.cast(function, ctypes.c_void_p).value  # noqa: E731
+            calls = group.fmi_calls = [
+                (TypeCall(address(self._native[_GET[kind]]), address(self._native[_SET[kind]]),
+                          self._fmu.component, refs, _KIND_CODES[kind]),
+                 group.slices[kind].start, kind)
                 for kind, refs in group.value_references.items() if kind != "String"]
-        return arrays
+        return calls
 
     def get(self, group):
-        component = self._component
         values: list = []
-        for entry in group.fmi_arrays or self._arrays(group):
-            buffer = entry[3]
-            status = entry[6](component, entry[1], entry[2], buffer)
+        for call, _, kind in group.fmi_calls or self._calls(group):
+            status = call.read(values)         # a read makes the next write send again
             if status > _FMI2_WARNING:
-                _raise_failed(_GET[entry[0]], status)
-            entry[5] = None                    # what was read may differ from what was
-                                               # sent (rounded, clipped): send again
-            values += list(map(bool, buffer)) if entry[8] else buffer[:]
+                _raise_failed(_GET[kind], status)
         if group.strings:
             values.extend(s.decode("utf-8") if isinstance(s, bytes) else s
                           for s in self._fmu.getString(group.value_references["String"]))
@@ -311,25 +308,14 @@ class FmuSlave(Slave):
 
     def set(self, group, values):
         """Write `values`; a type whose values equal those its last `set` sent is skipped
-        (an FMU input keeps its value), so a group that changed in one type costs one call."""
-        component = self._component
-        for entry in group.fmi_arrays or self._arrays(group):
-            part = values[entry[4]]
-            if entry[8]:
-                part = list(map(_truthy, part))    # bools: ctypes stores them as 1 and 0
-            if part == entry[5]:
-                continue
-            buffer = entry[3]
-            try:
-                buffer[:] = part               # ints and floats as they are
-            except TypeError:                  # ctypes takes no float for an Integer
-                buffer[:] = [int(round(float(v))) for v in part] if entry[0] == "Integer" \
-                    else [float(v) for v in part]
-            entry[5] = None                    # not known to be sent until the call succeeds
-            status = entry[7](component, entry[1], entry[2], buffer)
+        (an FMU input keeps its value), so a group that changed in one type costs one call.
+        Conversions: Real float(v); Integer an int as it is, anything else rounded half to
+        even; Boolean the truth of v, of a string "1", "true", "yes" or "on"."""
+        values = values if type(values) is list else list(values)
+        for call, start, kind in group.fmi_calls or self._calls(group):
+            status = call.write(values, start)  # -1: unchanged, not sent
             if status > _FMI2_WARNING:
-                _raise_failed(_SET[entry[0]], status)
-            entry[5] = part
+                _raise_failed(_SET[kind], status)
         if group.strings:
             self._fmu.setString(group.value_references["String"],
                                 [str(v) for v in values[group.slices["String"]]])
@@ -430,9 +416,3 @@ def _shared_callbacks():
             pass
         _CALLBACKS.append(callbacks)
     return _CALLBACKS[0]
-
-
-def _truthy(value) -> bool:
-    if isinstance(value, str):
-        return value.strip().lower() in ("1", "true", "yes", "on")
-    return bool(value)

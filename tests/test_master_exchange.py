@@ -48,31 +48,43 @@ def bus():
     slave.end()
 
 
-def _count_calls(slave):
-    calls = []
-    for name, function in list(slave._native.items()):
-        slave._native[name] = lambda *args, f=function, n=name: calls.append(n) or f(*args)
-    return calls
+def _sent(group, before):
+    """The types whose FMI call ran since `before` (per-type call counts)."""
+    counts = {kind: call.calls for call, _, kind in group.fmi_calls}
+    return [kind for kind in counts if counts[kind] > before.get(kind, 0)], counts
 
 
 def test_set_sends_only_the_types_that_changed(bus):
     names = [f"goal_position[{k}]" for k in range(1, 7)] \
         + [f"dxl_present_position[{k}]" for k in range(1, 7)]
     group = bus.group(names)
-    calls = _count_calls(bus)
     goals, ticks = [0.1 * k for k in range(6)], [2000 + k for k in range(6)]
     bus.set(group, goals + ticks)
-    assert calls == ["fmi2SetReal", "fmi2SetInteger"]
-    calls.clear()
+    sent, counts = _sent(group, {})
+    assert sent == ["Real", "Integer"]
     bus.set(group, goals + [t + 1 for t in ticks])
-    assert calls == ["fmi2SetInteger"]
-    calls.clear()
+    sent, counts = _sent(group, counts)
+    assert sent == ["Integer"]
     bus.set(group, goals + [t + 1 for t in ticks])
-    assert calls == []
+    sent, counts = _sent(group, counts)
+    assert sent == []
     assert bus.get(group) == goals + [t + 1 for t in ticks]
-    calls.clear()                             # the get refilled the arrays: send again
+    _, counts = _sent(group, counts)          # the get refilled the buffers: send again
     bus.set(group, goals + [t + 1 for t in ticks])
-    assert calls == ["fmi2SetReal", "fmi2SetInteger"]
+    sent, _ = _sent(group, counts)
+    assert sent == ["Real", "Integer"]
+
+
+def test_set_converts_each_type_as_documented(bus):
+    names = ["goal_position[1]", "dxl_present_position[1]", "dxl_present_position[2]",
+             "dxl_present_position[3]", "dxl_present_position[4]"]
+    group = bus.group(names)
+    bus.set(group, ["0.25", 2000.5, 2001.5, "2002", True])   # half to even, strings, bool
+    assert bus.get(group) == [0.25, 2000, 2002, 2002, 1]
+    with pytest.raises(ValueError, match="nan"):
+        bus.set(group, [0.0, float("nan"), 0, 0, 0])
+    with pytest.raises(ValueError, match="could not convert"):
+        bus.set(group, ["fast", 0, 0, 0, 0])
 
 
 def test_set_rounds_non_integer_values_for_integers(bus):
@@ -115,3 +127,17 @@ def test_a_process_that_ran_the_plant_fmu_exits_without_touching_freed_memory(tm
     assert run.returncode == 0, run.stderr[-2000:]
     assert "finalizePythonInterpreter" not in run.stderr
     assert "Invalid write" not in run.stderr and "Invalid free" not in run.stderr
+
+
+def test_set_takes_booleans_from_truth_and_words():
+    slave = FmuSlave("controller", FMU_BUILD_DIR / "CascadeController.fmu")
+    slave.setup(0.0, None, {})
+    slave.start()
+    group = slave.group(["bus_ok"])
+    try:
+        for value, expected in ((" True ", True), ("off", False), ("YES", True), (0, False),
+                                (1.0, True), ("", False)):
+            slave.set(group, [value])
+            assert slave.get(group) == [expected], value
+    finally:
+        slave.end()
