@@ -39,4 +39,4 @@ $(STAMP): pyproject.toml
 	touch $@
 
 clean:
-	rm -rf $(BUILD) $(FMU_BUILD)
+	rm -rf $(BUILD) $(FMU_BUILD) $(COSIM_FMI_CALLS)
