@@ -108,8 +108,20 @@ static int TypeCall_init(TypeCall *self, PyObject *args, PyObject *kwargs)
 
 /* read(values: list) -> status: get into the buffer; on a status up to fmi2Warning (1)
  * append the values to `values`. */
+static int initialised(const TypeCall *self)
+{
+    if (self->get == NULL) {
+        PyErr_SetString(PyExc_RuntimeError, "TypeCall: not initialised");
+        return 0;
+    }
+    return 1;
+}
+
 static PyObject *TypeCall_read(TypeCall *self, PyObject *values)
 {
+    if (!initialised(self)) {
+        return NULL;
+    }
     if (!PyList_Check(values)) {
         PyErr_SetString(PyExc_TypeError, "read: values must be a list");
         return NULL;
@@ -229,6 +241,9 @@ static PyObject *TypeCall_write(TypeCall *self, PyObject *args)
 {
     PyObject *values;
     Py_ssize_t start;
+    if (!initialised(self)) {
+        return NULL;
+    }
     if (!PyArg_ParseTuple(args, "O!n", &PyList_Type, &values, &start)) {
         return NULL;
     }
