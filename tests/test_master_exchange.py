@@ -141,3 +141,14 @@ def test_set_takes_booleans_from_truth_and_words():
             assert slave.get(group) == [expected], value
     finally:
         slave.end()
+
+
+def test_a_type_call_refuses_bad_construction_and_use():
+    from cosim._fmi_calls import TypeCall
+
+    with pytest.raises(RuntimeError, match="not initialised"):
+        TypeCall.__new__(TypeCall).read([])
+    with pytest.raises(ValueError, match="kind"):
+        TypeCall(1, 1, 0, [1], 3)
+    with pytest.raises(ValueError, match="NULL"):
+        TypeCall(0, 0, 0, [1], 0)
