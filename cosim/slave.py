@@ -235,12 +235,12 @@ class FmuSlave(Slave):
                               instanceName=self.name)
         self._callbacks = self._make_callbacks()
         self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
-        # The get/set/doStep of every step, called without fmpy's per-call Python wrapper
-        # and without ctypes' argument conversion: new function objects with no argtypes on
-        # fmpy's own library handle (a second CDLL would dlopen the library again and keep it
-        # loaded after fmpy's freeInstance), each argument passed as the ctypes object of its
-        # C type (`_component`, the value-reference and value arrays, `c_size_t` counts,
-        # `c_double` times). That halves a call's cost (about 1.0 to 0.5 µs).
+        # The FMI functions of every step, without fmpy's per-call Python wrapper: function
+        # objects with no argtypes on fmpy's own library handle (a second CDLL would dlopen
+        # the library again and keep it loaded after fmpy's freeInstance). doStep is called
+        # through them with ctypes objects as arguments (no conversion: about half the cost
+        # of fmpy's typed call); the get/set functions' addresses go to the per-type C calls
+        # (`_calls`).
         library = self._fmu.dll
         self._native = {name: library._FuncPtr((name, library))
                         for name in ("fmi2DoStep", *_GET.values(), *_SET.values())}
