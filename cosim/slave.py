@@ -235,15 +235,13 @@ class FmuSlave(Slave):
                               instanceName=self.name)
         self._callbacks = self._make_callbacks()
         self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
-        # The FMI functions of every step, without fmpy's per-call Python wrapper: function
-        # objects with no argtypes on fmpy's own library handle (a second CDLL would dlopen
-        # the library again and keep it loaded after fmpy's freeInstance). doStep is called
-        # through them with ctypes objects as arguments (no conversion: about half the cost
-        # of fmpy's typed call); the get/set functions' addresses go to the per-type C calls
-        # (`_calls`).
+        # doStep of every step without fmpy's per-call Python wrapper: a function object
+        # with no argtypes on fmpy's own library handle (a second CDLL would dlopen the
+        # library again and keep it loaded after fmpy's freeInstance), called with ctypes
+        # objects as arguments (no conversion: about half the cost of fmpy's typed call).
+        # get and set go through the per-type C calls (`_calls`).
         library = self._fmu.dll
-        self._native = {name: library._FuncPtr((name, library))
-                        for name in ("fmi2DoStep", *_GET.values(), *_SET.values())}
+        self._do_step = library._FuncPtr(("fmi2DoStep", library))
         self._component = ctypes.c_void_p(self._fmu.component)
         self._step_start, self._step_size = ctypes.c_double(), ctypes.c_double()
         self._fmu.setupExperiment(startTime=start_time_s, stopTime=stop_time_s)
@@ -258,8 +256,8 @@ class FmuSlave(Slave):
     def do_step(self, t_s, dt_s):
         try:
             self._step_start.value, self._step_size.value = t_s, dt_s
-            status = self._native["fmi2DoStep"](self._component, self._step_start,
-                                                self._step_size, _FMI2_TRUE)
+            status = self._do_step(self._component, self._step_start, self._step_size,
+                                   _FMI2_TRUE)
             if status > _FMI2_WARNING:
                 _raise_failed("fmi2DoStep", status)
         except Exception:
@@ -287,10 +285,12 @@ class FmuSlave(Slave):
         and kept on `group` (a group belongs to the slave that made it)."""
         calls = group.fmi_calls
         if calls is None:
-            address = lambda function: ctypes.cast(function, ctypes.c_void_p).value  # noqa: E731
+            def address(name: str) -> int:
+                return ctypes.cast(getattr(self._fmu.dll, name), ctypes.c_void_p).value
+
             calls = group.fmi_calls = [
-                (TypeCall(address(self._native[_GET[kind]]), address(self._native[_SET[kind]]),
-                          self._fmu.component, refs, _KIND_CODES[kind]),
+                (TypeCall(address(_GET[kind]), address(_SET[kind]), self._fmu.component, refs,
+                          _KIND_CODES[kind]),
                  group.slices[kind].start, kind)
                 for kind, refs in group.value_references.items() if kind != "String"]
         return calls
