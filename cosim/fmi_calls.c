@@ -29,8 +29,7 @@ typedef struct {
     Py_ssize_t n;
     int kind;
     size_t value_size;
-    void *buffer;   /* what the last call read or sent */
-    void *next;     /* the values being converted for a write */
+    void *buffer;   /* what the last read read, or the values being written */
     void *sent;     /* what the last successful write sent */
     int sent_valid; /* 0 after a read or a failed write: send again */
     unsigned long calls; /* FMI calls made, for tests and diagnostics */
@@ -40,7 +39,6 @@ static void TypeCall_dealloc(TypeCall *self)
 {
     PyMem_Free(self->vr);
     PyMem_Free(self->buffer);
-    PyMem_Free(self->next);
     PyMem_Free(self->sent);
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
@@ -68,13 +66,11 @@ static int TypeCall_init(TypeCall *self, PyObject *args, PyObject *kwargs)
     size_t value_size = kind == KIND_REAL ? sizeof(double) : sizeof(int);
     PyMem_Free(self->vr);
     PyMem_Free(self->buffer);
-    PyMem_Free(self->next);
     PyMem_Free(self->sent);
     self->vr = PyMem_Calloc(n > 0 ? (size_t)n : 1, sizeof(unsigned int));
     self->buffer = PyMem_Calloc(n > 0 ? (size_t)n : 1, value_size);
-    self->next = PyMem_Calloc(n > 0 ? (size_t)n : 1, value_size);
     self->sent = PyMem_Calloc(n > 0 ? (size_t)n : 1, value_size);
-    if (!self->vr || !self->buffer || !self->next || !self->sent) {
+    if (!self->vr || !self->buffer || !self->sent) {
         Py_DECREF(sequence);
         PyErr_NoMemory();
         return -1;
@@ -171,7 +167,7 @@ static int string_truth(PyObject *text)
     return truth;
 }
 
-/* Convert `item` into slot i of `self->next`; -1 with an exception set. */
+/* Convert `item` into slot i of `self->buffer`; -1 with an exception set. */
 static int convert(TypeCall *self, PyObject *item, Py_ssize_t i)
 {
     if (self->kind == KIND_REAL) {
@@ -185,7 +181,7 @@ static int convert(TypeCall *self, PyObject *item, Py_ssize_t i)
             value = PyFloat_AS_DOUBLE(number);
             Py_DECREF(number);
         }
-        ((double *)self->next)[i] = value;
+        ((double *)self->buffer)[i] = value;
         return 0;
     }
     if (self->kind == KIND_INTEGER) {
@@ -208,14 +204,14 @@ static int convert(TypeCall *self, PyObject *item, Py_ssize_t i)
         if (PyErr_Occurred()) {
             return -1;
         }
-        ((int *)self->next)[i] = (int)value;
+        ((int *)self->buffer)[i] = (int)value;
         return 0;
     }
     int truth = PyUnicode_Check(item) ? string_truth(item) : PyObject_IsTrue(item);
     if (truth < 0) {
         return -1;
     }
-    ((int *)self->next)[i] = truth;
+    ((int *)self->buffer)[i] = truth;
     return 0;
 }
 
@@ -226,8 +222,8 @@ static int same_as_sent(const TypeCall *self)
     }
     for (Py_ssize_t i = 0; i < self->n; ++i) {
         int equal = self->kind == KIND_REAL
-                        ? ((double *)self->next)[i] == ((double *)self->sent)[i]
-                        : ((int *)self->next)[i] == ((int *)self->sent)[i];
+                        ? ((double *)self->buffer)[i] == ((double *)self->sent)[i]
+                        : ((int *)self->buffer)[i] == ((int *)self->sent)[i];
         if (!equal) {
             return 0;
         }
@@ -260,7 +256,6 @@ static PyObject *TypeCall_write(TypeCall *self, PyObject *args)
     if (same_as_sent(self)) {
         return PyLong_FromLong(-1);
     }
-    memcpy(self->buffer, self->next, (size_t)self->n * self->value_size);
     self->sent_valid = 0; /* not known to be sent until the call succeeds */
     int status = self->set(self->component, self->vr, (size_t)self->n, self->buffer);
     self->calls += 1;
