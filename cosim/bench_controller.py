@@ -4,13 +4,19 @@ Both FMUs are built on the same shared adaptor and called the same way through f
 FMU2Slave. The controller is driven like a perfect servo would drive it (measured cranks at
 the previous goal, currents of the nominal gravity load) while it tracks the paper's circle;
 only the doStep calls are timed, interleaved with the trivial FMU's, so both see the same
-machine load. Figures: median per-call time in µs and the ratio (target: at most 2).
+machine load. Figures: median per-call time in µs and the ratio (target: at most 2), and
+the instructions of one control period of the controller (callgrind, the controller alone;
+with ``--json FILE`` the callgrind file is kept as FILE with the suffix ``.callgrind``).
 """
 from __future__ import annotations
 
 import argparse
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
@@ -46,32 +52,84 @@ def _timed(call) -> float:
     return (time.perf_counter_ns() - start) / 1000.0
 
 
+class _PerfectServoDrive:
+    """CascadeController.fmu tracking the circle, its measured cranks at its previous goals
+    and its currents those of the nominal gravity load at home (a perfect servo)."""
+
+    def __init__(self):
+        robot = load_robot()
+        self.period_s = robot["bus.control_period_s"]
+        self.fmu, vrs = _open("CascadeController", {"controller.trajectory.kind": "circle"})
+        names = lambda prefix: [vrs[f"{prefix}[{i}]"] for i in range(1, 7)]  # noqa: E731
+        self.position, self.goal, self.mode = names("position"), names("goal_position"), \
+            [vrs["mode"]]
+        u, _ = ControllerCore(robot).expected_torques(robot.home_pose, np.zeros(6), np.zeros(6))
+        gain = robot.array("controller.torque_per_current")
+        offset = robot.array("controller.torque_offset")
+        self.fmu.setReal(self.position, list(CascadeController(robot).reset()))
+        self.fmu.setReal(names("current"), list((u - offset) / gain))
+
+    def do_step(self, k: int) -> None:
+        self.fmu.doStep(k * self.period_s, self.period_s)
+
+    def follow(self) -> int:
+        """The servo reaches the goals: they become the measured cranks. Returns the mode."""
+        self.fmu.setReal(self.position, self.fmu.getReal(self.goal))
+        return self.fmu.getInteger(self.mode)[0]
+
+    def close(self) -> None:
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def drive(steps: int) -> None:
+    """The controller alone for `steps` periods (what `instructions_per_period` counts)."""
+    controller = _PerfectServoDrive()
+    for k in range(steps):
+        controller.do_step(k)
+        controller.follow()
+    controller.close()
+
+
+def instructions_per_period(steps: int, callgrind_file: Path) -> float:
+    """Instructions of one control period of the controller (its `rss6_cascade_step`, the
+    model work of a doStep without the FMI glue), counted by callgrind over `steps` periods
+    of :func:`drive` (`callgrind_annotate --inclusive=yes FILE` breaks them down by
+    function)."""
+    subprocess.run(["valgrind", "--tool=callgrind", "--collect-atstart=no",
+                    "--toggle-collect=rss6_cascade_step",
+                    f"--callgrind-out-file={callgrind_file}", sys.executable, "-c",
+                    f"from cosim.bench_controller import drive; drive({steps})"],
+                   check=True, capture_output=True)
+    for line in callgrind_file.read_text().splitlines():
+        if line.startswith(("totals:", "summary:")):
+            return int(line.split()[1]) / steps
+    raise RuntimeError(f"{callgrind_file}: no instruction total")
+
+
 def measure(args: argparse.Namespace) -> dict:
-    robot = load_robot()
-    period_s = robot["bus.control_period_s"]
     steps = 2000 if args.quick else 20000
-    controller, vrs = _open("CascadeController", {"controller.trajectory.kind": "circle"})
+    controller = _PerfectServoDrive()
     trivial, trivial_vrs = _open("Trivial")
-    names = lambda prefix: [vrs[f"{prefix}[{i}]"] for i in range(1, 7)]  # noqa: E731
-    home_goal = CascadeController(robot).reset()
-    u, _ = ControllerCore(robot).expected_torques(robot.home_pose, np.zeros(6), np.zeros(6))
-    gain, offset = robot.array("controller.torque_per_current"), robot.array("controller.torque_offset")
-    controller.setReal(names("position"), list(home_goal))
-    controller.setReal(names("current"), list((u - offset) / gain))
     controller_us, trivial_us = [], []
     modes = set()
     for k in range(steps):
-        t = k * period_s
-        controller_us.append(_timed(lambda: controller.doStep(t, period_s)))
+        controller_us.append(_timed(lambda: controller.do_step(k)))
         trivial.setReal([trivial_vrs["u"]], [float(k)])
-        trivial_us.append(_timed(lambda: trivial.doStep(t, period_s)))
-        controller.setReal(names("position"), controller.getReal(names("goal_position")))
-        modes.add(controller.getInteger([vrs["mode"]])[0])
-    for slave in (controller, trivial):
-        slave.terminate()
-        slave.freeInstance()
+        trivial_us.append(_timed(lambda: trivial.doStep(k * controller.period_s,
+                                                        controller.period_s)))
+        modes.add(controller.follow())
+    controller.close()
+    trivial.terminate()
+    trivial.freeInstance()
     dostep_us = statistics.median(controller_us)
     trivial_dostep_us = statistics.median(trivial_us)
+    counted_steps = 200 if args.quick else 2000
+    with tempfile.TemporaryDirectory(prefix="rss6-bench-") as folder:
+        callgrind_file = (args.json.with_suffix(".callgrind") if args.json is not None
+                          else Path(folder) / "controller.callgrind")
+        callgrind_file.parent.mkdir(parents=True, exist_ok=True)
+        instructions = instructions_per_period(counted_steps, callgrind_file)
     return {
         "dostep_us": dostep_us,
         "trivial_dostep_us": trivial_dostep_us,
@@ -82,4 +140,6 @@ def measure(args: argparse.Namespace) -> dict:
         "trivial_dostep_mean_us": statistics.fmean(trivial_us),
         "steps": steps,
         "modes_seen": sorted(modes),
+        "instructions_per_period": instructions,
+        "instruction_count_steps": counted_steps,
     }

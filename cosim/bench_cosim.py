@@ -7,6 +7,9 @@ Figures:
 - ``master_overhead_fraction``: share of that wall time outside the FMUs' doStep calls; it
   splits into ``fmu_exchange_fraction`` (inside the FMUs' get/set calls; per component
   ``exchange_<component>_fraction``) and ``master_own_fraction`` (the master's own Python).
+- ``get_<c>_outputs_us``, ``set_<c>_inputs_us`` for the bus and the controller: the warm
+  cost of one get of the outputs they feed and one set of the inputs they take (best of
+  20000; 2000 with ``--quick``).
 - ``vs_fmpy_ssp_ratio``: our wall time / fmpy.ssp.simulate_ssp's for the default system's
   `.ssd` with its three real FMUs, same step (2 ms: the bus's and controller's period, fmpy
   has one step for all) and scheme (Jacobi, every connector zero before the first step; the
@@ -25,6 +28,8 @@ from cosim.contracts import CONTRACTS
 from cosim.fmpy_ssp import simulate_like_fmpy, simulate_with_fmpy
 from cosim.paths import DEFAULT_SYSTEM, SCENARIO_DIR
 from cosim.runner import run_scenario
+from cosim.slave import FmuSlave
+from cosim.ssd import read_ssd
 from cosim.stubs import build_stub_fmu
 
 
@@ -35,6 +40,40 @@ def _against_fmpy(stop_s: float, step_s: float, sources) -> tuple[float, float]:
     started = wallclock.perf_counter()
     simulate_like_fmpy(DEFAULT_SYSTEM, stop_s, step_s, names, sources)
     return wallclock.perf_counter() - started, fmpy_wall_s
+
+
+def _call_us(call, repeats: int, before=None) -> float:
+    """Fastest time of `call` over `repeats`, µs (`before` runs untimed ahead of each)."""
+    best_ns = None
+    for _ in range(repeats):
+        if before is not None:
+            before()
+        started = wallclock.perf_counter_ns()
+        call()
+        elapsed_ns = wallclock.perf_counter_ns() - started
+        best_ns = elapsed_ns if best_ns is None else min(best_ns, elapsed_ns)
+    return best_ns / 1000.0
+
+
+def _exchange_calls_us(repeats: int) -> dict:
+    """Warm cost of the master's get of a C FMU's connected outputs and set of its connected
+    inputs (every type sent: a get of the inputs before each set makes it send again), µs."""
+    system = read_ssd(DEFAULT_SYSTEM)
+    figures = {}
+    for name in ("bus", "controller"):
+        slave = FmuSlave(name, system.components[name].source)
+        slave.setup(0.0, None, {})
+        slave.start()
+        outputs = slave.group(sorted({c.source.split(".", 1)[1] for c in system.connections
+                                      if c.source.startswith(name + ".")}))
+        inputs = slave.group(sorted({c.target.split(".", 1)[1] for c in system.connections
+                                     if c.target.startswith(name + ".")}))
+        values = slave.get(inputs)
+        figures[f"get_{name}_outputs_us"] = _call_us(lambda: slave.get(outputs), repeats)
+        figures[f"set_{name}_inputs_us"] = _call_us(lambda: slave.set(inputs, values), repeats,
+                                                    before=lambda: slave.get(inputs))
+        slave.end()
+    return figures
 
 
 def measure(args) -> dict:
@@ -54,6 +93,7 @@ def measure(args) -> dict:
         figures[f"do_step_{name}_s"] = seconds
     for name, seconds in summary["exchange_wall_time_s"].items():
         figures[f"exchange_{name}_fraction"] = seconds / summary["wall_time_s"]
+    figures.update(_exchange_calls_us(2000 if args.quick else 20000))
     figures["realtime_factor_target_met"] = summary["realtime_factor"] >= 2.0
     figures["master_overhead_target_met"] = summary["master_overhead_fraction"] <= 0.10
 

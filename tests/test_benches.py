@@ -23,6 +23,8 @@ def test_bench_cosim_splits_the_wall_time_it_reports():
         figures["master_overhead_fraction"])
     assert figures["realtime_factor"] == pytest.approx(
         figures["simulated_s"] / figures["wall_time_s"])
+    for name in ("bus", "controller"):
+        assert figures[f"get_{name}_outputs_us"] > 0.0 and figures[f"set_{name}_inputs_us"] > 0.0
 
 
 def test_bench_controller_times_both_fmus_while_tracking():
@@ -33,3 +35,6 @@ def test_bench_controller_times_both_fmus_while_tracking():
     assert figures["ratio"] == pytest.approx(figures["dostep_us"] / figures["trivial_dostep_us"])
     assert figures["modes_seen"] == [0]          # the perfect-servo drive never stops it
     assert figures["steps"] == 2000
+    # callgrind counted the controller's periods only: thousands of instructions each
+    assert figures["instruction_count_steps"] == 200
+    assert 1e3 < figures["instructions_per_period"] < 1e6
