@@ -104,6 +104,7 @@ class _Config(ctypes.Structure):
                 ("drive_damping_Nms", ctypes.c_double),
                 ("recovery_tolerance_m", ctypes.c_double),
                 ("recovery_tolerance_rad", ctypes.c_double),
+                ("fk_tolerance_rad", ctypes.c_double),
                 ("trajectory", _Trajectory), ("impedance", _Impedance),
                 ("monitor", _Monitor)]
 

@@ -282,6 +282,9 @@ int rss6_cascade_configure(rss6_cascade_config *config, const double *s,
                                 + s[S_VISCOUS];
     config->recovery_tolerance_m = s[S_TOL_POSITION];
     config->recovery_tolerance_rad = s[S_TOL_ANGLE];
+    /* A millionth of an encoder tick: the FK's residual stays far below the measurement's
+     * resolution, and a warm-started period converges in one chord step (docs/controller.md). */
+    config->fk_tolerance_rad = 1e-6 * 2.0 * 3.14159265358979323846 / s[S_TICKS];
     const rss6_monitor_config monitor = {
         .force_on_N = s[S_FORCE_ON], .force_off_N = s[S_FORCE_OFF],
         .moment_on_Nm = s[S_MOMENT_ON], .moment_off_Nm = s[S_MOMENT_OFF],
@@ -343,6 +346,8 @@ rss6_status rss6_cascade_reset(const rss6_cascade_config *config, rss6_cascade *
     cascade->data.condition_bound_ok = 1; /* feasibility needs cond <= limit, not its value */
     cascade->data.model_checked = 1; /* config->model passed rss6_model_check in configure */
     cascade->data.fk_chord_steps_ok = 1; /* the FK warm-starts from last period's pose */
+    cascade->data.crank_reference_ok = 1; /* commanded cranks near the measured ones */
+    cascade->data.fk_tolerance_rad = config->fk_tolerance_rad;
     rss6_monitor_reset(&cascade->monitor);
     rss6_impedance_reset(&cascade->impedance);
     const double *start = config->trajectory.start_pose;

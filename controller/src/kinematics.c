@@ -6,7 +6,6 @@
 #include "rss6/kinematics.h"
 
 #define FK_MAX_ITERATIONS 50
-#define FK_TOLERANCE_RAD 1e-12
 #define FK_MAX_HALVINGS 30
 #define FK_CHORD_CONTRACTION 0.1
 #define LEG_SINGULAR_EPS 1e-9
@@ -164,19 +163,20 @@ static rss6_status legs_reachable(rss6_data *data)
     return RSS6_OK;
 }
 
-static double crank_angle(const rss6_leg_frames *frames, int leg)
-{
-    return wrap_angle(atan2(frames->s1[leg], frames->c1[leg]));
-}
-
-/* atan2(s, c) for angles mostly near zero (the FK's residuals): the series
- * atan t = t - t^3/3 + t^5/5 of t = s/c for |t| <= 1e-3 (truncation t^7/7, below 2e-19 of t),
- * atan2 otherwise. */
+/* atan2(s, c) for angles mostly near zero (the FK's residuals, a commanded crank against the
+ * measured one): the series atan t = t - t^3/3 + ... + t^13/13 of t = s/c for |t| <= 1/32
+ * (truncation below t^15/15, 6e-23 of t), atan2 otherwise. */
 static double near_zero_angle(double s, double c)
 {
-    if (c > 0.0 && fabs(s) <= 1e-3 * c) {
+    if (c > 0.0 && fabs(s) <= c * (1.0 / 32.0)) {
         double t = s / c, t2 = t * t;
-        return t * (1.0 - t2 * (1.0 / 3.0 - t2 * (1.0 / 5.0)));
+        double series = 1.0 / 13.0;
+        series = 1.0 / 11.0 - t2 * series;
+        series = 1.0 / 9.0 - t2 * series;
+        series = 1.0 / 7.0 - t2 * series;
+        series = 1.0 / 5.0 - t2 * series;
+        series = 1.0 / 3.0 - t2 * series;
+        return t * (1.0 - t2 * series);
     }
     return atan2(s, c);
 }
@@ -216,11 +216,24 @@ rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double
     return status;
 }
 
-/* theta1 of every leg into q (after pose_trig): the angle the crank limit and the goal read. */
+/* theta1 of every leg into q (after pose_trig): the angle the crank limit and the goal read.
+ * With data->crank_reference_ok and a reference (the last FK's measured cranks, with the
+ * sines and cosines it evaluated), theta1 is the reference plus the angle between the two:
+ * near the measured cranks a short series instead of an atan2 per leg. */
 static void crank_angles(rss6_data *data)
 {
+    const rss6_leg_frames *frames = &data->legs;
+    int near = data->crank_reference_ok && data->crank_reference_valid;
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        data->q[RSS6_Q_LEG(leg, RSS6_JOINT_CRANK)] = crank_angle(&data->legs, leg);
+        double s1 = frames->s1[leg], c1 = frames->c1[leg], angle;
+        if (near) {
+            double s = data->crank_reference_sin[leg], c = data->crank_reference_cos[leg];
+            angle = data->crank_reference_rad[leg]
+                    + near_zero_angle(s1 * c - c1 * s, c1 * c + s1 * s);
+        } else {
+            angle = atan2(s1, c1);
+        }
+        data->q[RSS6_Q_LEG(leg, RSS6_JOINT_CRANK)] = wrap_angle(angle);
     }
 }
 
@@ -352,30 +365,38 @@ void rss6i_rates(const rss6_model *model, rss6_data *data, const double yd[6])
 
 rss6_status rss6i_gu_condition(const rss6_model *model, rss6_data *data)
 {
+    /* A = G_u S^-1 (S scales the rotation columns by 1/characteristic length L), and
+     * A^-1 = S G_u^-1. */
+    double L = model->characteristic_length_m;
+    if (data->condition_bound_ok && data->Gu_valid) {
+        /* cond_2(A) <= |A|_F |A^-1|_F. The bound is about 3 cond_2 in the workspace, so it
+         * decides most poses without the SVD; above the limit the exact condition decides. */
+        double translation2 = 0.0, rotation2 = 0.0, inverse_translation2 = 0.0;
+        double inverse_rotation2 = 0.0;
+        for (int j = 0; j < 3; ++j) {
+            for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+                double t = data->G_legs[0][j][leg], r = data->G_legs[0][3 + j][leg];
+                translation2 += t * t;
+                rotation2 += r * r;
+            }
+            for (int i = 0; i < RSS6_N_POSE; ++i) {
+                double t = data->Gu_inv[j][i], r = data->Gu_inv[3 + j][i];
+                inverse_translation2 += t * t;
+                inverse_rotation2 += r * r;
+            }
+        }
+        double bound = sqrt((translation2 + rotation2 / (L * L))
+                            * (inverse_translation2 + inverse_rotation2 * (L * L)));
+        if (bound <= model->singularity_cond_max) {
+            data->cond = bound;
+            return RSS6_OK;
+        }
+    }
     double scaled[6][6];
     for (int i = 0; i < RSS6_N_POSE; ++i) {
         for (int j = 0; j < RSS6_N_POSE; ++j) {
             double g = data->G[RSS6_Q_LEG(i, 0)][j];
-            scaled[i][j] = j < 3 ? g : g / model->characteristic_length_m;
-        }
-    }
-    if (data->condition_bound_ok && data->Gu_valid) {
-        /* cond_2(A) <= |A|_F |A^-1|_F; A^-1 = S^-1 G_u^-1. The bound is about 3 cond_2 in the
-         * workspace, so it decides most poses without the SVD; above the limit the exact
-         * condition decides. */
-        double norm2 = 0.0, inverse_norm2 = 0.0;
-        for (int i = 0; i < RSS6_N_POSE; ++i) {
-            double row_scale = i < 3 ? 1.0 : model->characteristic_length_m;
-            for (int j = 0; j < RSS6_N_POSE; ++j) {
-                double x = data->Gu_inv[i][j] * row_scale;
-                inverse_norm2 += x * x;
-                norm2 += scaled[i][j] * scaled[i][j];
-            }
-        }
-        double bound = sqrt(norm2 * inverse_norm2);
-        if (bound <= model->singularity_cond_max) {
-            data->cond = bound;
-            return RSS6_OK;
+            scaled[i][j] = j < 3 ? g : g / L;
         }
     }
     data->cond = rss6i_cond6(scaled);
@@ -500,7 +521,7 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
      * stage (no theta2, theta3, frame vectors); with chord steps, a start at the last
      * converged pose (the cascade's warm start) reuses that pose's crank sines and cosines
      * for its residual, the same numbers its IK would give. Converged: |q_a - theta1(y)| <=
-     * FK_TOLERANCE_RAD, whatever the steps were. */
+     * data->fk_tolerance_rad, whatever the steps were. */
     double y[6], y_last[6], step[6], largest_last = HUGE_VAL, sin_q_a[6], cos_q_a[6];
     for (int i = 0; i < RSS6_N_POSE; ++i) {
         y[i] = y_last[i] = y_guess[i];
@@ -550,7 +571,7 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
             double size = fabs(residual[i]);
             largest = size > largest ? size : largest; /* fmax's: a NaN residual is skipped */
         }
-        if (largest <= FK_TOLERANCE_RAD) {
+        if (largest <= data->fk_tolerance_rad) {
             if (trig_known) { /* converged at the start: its IK first stage for G */
                 status = pose_trig(model, data, y);
                 if (status != RSS6_OK) {
@@ -601,8 +622,12 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
         y_out[i] = data->fk_start_pose[i] = y[i];
         data->fk_start_crank_sin[i] = data->legs.s1[i];
         data->fk_start_crank_cos[i] = data->legs.c1[i];
+        data->crank_reference_rad[i] = q_a[i];
+        data->crank_reference_sin[i] = sin_q_a[i];
+        data->crank_reference_cos[i] = cos_q_a[i];
     }
     data->fk_start_valid = 1;
+    data->crank_reference_valid = 1;
     return RSS6_OK;
 }
 

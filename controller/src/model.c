@@ -153,11 +153,14 @@ void rss6_data_init(rss6_data *data)
     data->Gu_valid = 0;
     data->cond = 0.0;
     data->fk_iterations = 0;
+    data->fk_tolerance_rad = RSS6_FK_TOLERANCE_RAD;
     data->fk_step_matrix_valid = 0;
     data->fk_start_valid = 0;
     data->fk_previous_inverse_valid = 0;
     data->fk_chord_steps_ok = 0;
     data->condition_bound_ok = 0;
+    data->crank_reference_valid = 0;
+    data->crank_reference_ok = 0;
     data->model_checked = 0;
     data->model_cache_valid = 0;
     rss6i_set_failure(data, -1, -1);

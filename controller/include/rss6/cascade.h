@@ -54,6 +54,7 @@ typedef struct rss6_cascade_config {
     double drive_damping_Nms;          /* back-EMF plus viscous damping of the drive */
     double recovery_tolerance_m;
     double recovery_tolerance_rad;
+    double fk_tolerance_rad;           /* the measured pose closes the measured cranks to this */
     rss6_trajectory trajectory;
     rss6_impedance impedance;
     rss6_monitor monitor;

@@ -33,7 +33,8 @@ rss6_status rss6_check_pose(const rss6_model *model, rss6_data *data, const doub
                             double *cond_out);
 
 /* Forward kinematics: the pose whose crank angles are q_a, by Newton iteration
- * y <- y + G_u^{-1} (q_a - theta1(y)) from y_guess, to 1e-12 rad; a step that leaves the
+ * y <- y + G_u^{-1} (q_a - theta1(y)) from y_guess, to data->fk_tolerance_rad
+ * (RSS6_FK_TOLERANCE_RAD = 1e-12 rad after rss6_data_init); a step that leaves the
  * reachable set is halved (up to 30 times) before RSS6_ERR_UNREACHABLE. Joint limits are not
  * checked (measured states are what they are); singular G_u on the way gives
  * RSS6_ERR_SINGULAR, too many steps RSS6_ERR_NO_CONVERGENCE. Leaves the pose, q, G, G_u^-1

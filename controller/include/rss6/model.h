@@ -16,6 +16,7 @@
 #define RSS6_N_POSE 6
 #define RSS6_N_Q 24        /* spanning-tree coordinates: 6 platform + 3 per leg */
 #define RSS6_N_LOOP 18     /* loop-closure constraints */
+#define RSS6_FK_TOLERANCE_RAD 1e-12 /* the forward kinematics' default stopping test */
 #define RSS6_Q_LEG(leg, joint) (6 + 3 * (leg) + (joint)) /* joint 0: crank, 1: elbow, 2: tilt */
 
 /* Joint indices reported by rss6_data_failure() for RSS6_ERR_JOINT_LIMIT. */
@@ -110,6 +111,9 @@ typedef struct rss6_data {
     int fail_leg;                           /* 0-based leg of the last failure, -1: none */
     int fail_joint;                         /* RSS6_JOINT_* of the last failure, -1: none */
     int fk_iterations;                      /* steps of the last forward kinematics */
+    double fk_tolerance_rad;                /* FK converged: every |q_a - theta1(y)| <= this
+                                             * (RSS6_FK_TOLERANCE_RAD unless the cascade
+                                             * sets it) */
     double fk_step_matrix[RSS6_N_POSE][RSS6_N_POSE]; /* the FK's iteration matrix: G_u^-1 at
                                              * the last pose where an FK evaluated G */
     int fk_step_matrix_valid;               /* 0 until an FK has evaluated G */
@@ -126,6 +130,15 @@ typedef struct rss6_data {
                                              * steps), so its result depends on the previous
                                              * calls within the FK tolerance; 0 (the
                                              * default): Newton, G at every step */
+    double crank_reference_rad[RSS6_N_LEGS]; /* the last converged FK's measured cranks */
+    double crank_reference_sin[RSS6_N_LEGS]; /* and their sines and cosines */
+    double crank_reference_cos[RSS6_N_LEGS];
+    int crank_reference_valid;              /* 0 until an FK has converged */
+    int crank_reference_ok;                 /* 1 (set by the cascade only): the crank angles
+                                             * of rss6_check_pose are the reference plus the
+                                             * angle between (the same within rounding, no
+                                             * atan2 near the measured cranks); 0 (the
+                                             * default): atan2 */
     int condition_bound_ok;                 /* 1: where the Frobenius bound
                                              * |A|_F |A^-1|_F >= cond is within
                                              * singularity_cond_max, it stands in for the
