@@ -138,10 +138,10 @@ static void legs_rnea(const rss6_model *restrict model, const rss6_model_cache *
 static void rnea(const rss6_model *model, const rss6_model_cache *cache, const double R_BP[3][3],
                  const double E[3][3], const rss6_leg_frames *legs, const double qd[6],
                  const double qdd[6], const double thetad[3][RSS6_N_LEGS],
-                 const double thetadd[3][RSS6_N_LEGS], double tau[24])
+                 const double thetadd[3][RSS6_N_LEGS], double tau[24],
+                 double tau_legs[3][RSS6_N_LEGS])
 {
     platform_rnea(model, R_BP, E, qd, qdd, tau);
-    double tau_legs[3][RSS6_N_LEGS];
     legs_rnea(model, cache, legs, thetad, thetadd, tau_legs);
     rss6i_legs_scatter(tau_legs, tau);
 }
@@ -160,10 +160,11 @@ rss6_status rss6_rnea(const rss6_model *model, rss6_data *data, const double q[2
     rss6i_pose_matrices(q, R_BP, E);
     rss6_leg_frames legs;
     rss6i_legs_eval(&data->model_cache, q, &legs);
-    double thetad[3][RSS6_N_LEGS], thetadd[3][RSS6_N_LEGS];
+    double thetad[3][RSS6_N_LEGS], thetadd[3][RSS6_N_LEGS], tau_legs[3][RSS6_N_LEGS];
     rss6i_legs_gather(qd, thetad);
     rss6i_legs_gather(qdd, thetadd);
-    rnea(model, &data->model_cache, R_BP, E, &legs, qd, qdd, thetad, thetadd, data->tau_id);
+    rnea(model, &data->model_cache, R_BP, E, &legs, qd, qdd, thetad, thetadd, data->tau_id,
+         tau_legs);
     for (int i = 0; i < RSS6_N_Q; ++i) {
         tau_out[i] = data->tau_id[i];
     }
@@ -178,21 +179,14 @@ void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const
         data->qdd[i] = data->g[i] + ydd[i];
     }
     double g[3][RSS6_N_LEGS], thetad[3][RSS6_N_LEGS], thetadd[3][RSS6_N_LEGS];
+    double tau_legs[3][RSS6_N_LEGS], projected[6];
     rss6i_legs_gather(data->g, g);
     rss6i_legs_gather(data->qd, thetad);
     rss6i_legs_apply(data->G_legs, ydd, g, thetadd);
     rss6i_legs_scatter(thetadd, data->qdd);
     rnea(model, &data->model_cache, data->R_BP, data->E, &data->legs, data->qd, data->qdd,
-         thetad, thetadd, data->tau_id);
-    double projected[6];
-    for (int j = 0; j < RSS6_N_POSE; ++j) {
-        projected[j] = data->tau_id[j];
-    }
-    for (int i = RSS6_N_POSE; i < RSS6_N_Q; ++i) { /* row by row: vectorises over j */
-        for (int j = 0; j < RSS6_N_POSE; ++j) {
-            projected[j] += data->G[i][j] * data->tau_id[i];
-        }
-    }
+         thetad, thetadd, data->tau_id, tau_legs);
+    rss6i_legs_apply_t(data->G_legs, tau_legs, data->tau_id, projected);
     m6_apply_t(data->Gu_inv, projected, u_out); /* u = G_u^-T G^T tau_ID */
 }
 

@@ -4,14 +4,14 @@
 #include "rss6/estimation.h"
 #include "rss6/kinematics.h"
 
-/* w = G_u^T (u - tau_actual) with the G_u rows of data->G. */
+/* w = G_u^T (u - tau_actual) with G_u^T = data->G_legs[0] ([column][leg]). */
 static void wrench_from_torques(const rss6_data *data, const double tau_actual[6],
                                 const double u[6], double w_out[6])
 {
     for (int j = 0; j < RSS6_N_POSE; ++j) {
         double sum = 0.0;
         for (int i = 0; i < RSS6_N_LEGS; ++i) {
-            sum += data->G[RSS6_Q_LEG(i, 0)][j] * (u[i] - tau_actual[i]);
+            sum += data->G_legs[0][j][i] * (u[i] - tau_actual[i]);
         }
         w_out[j] = sum;
     }

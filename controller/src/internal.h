@@ -139,6 +139,29 @@ static inline void rss6i_legs_apply(const double G_legs[restrict 3][RSS6_N_POSE]
     }
 }
 
+/* out = start + (the legs' rows of G)^T x for leg-indexed x (G_legs of rss6_data): each
+ * leg's three rows summed first, vectorised over the legs, then the legs in order. */
+static inline void rss6i_legs_apply_t(const double G_legs[restrict 3][RSS6_N_POSE][RSS6_N_LEGS],
+                                      const double x[restrict 3][RSS6_N_LEGS],
+                                      const double start[restrict RSS6_N_POSE],
+                                      double out[restrict RSS6_N_POSE])
+{
+    double per_leg[RSS6_N_POSE][RSS6_N_LEGS];
+    for (int col = 0; col < RSS6_N_POSE; ++col) {
+        for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+            per_leg[col][leg] = G_legs[0][col][leg] * x[0][leg] + G_legs[1][col][leg] * x[1][leg]
+                                + G_legs[2][col][leg] * x[2][leg];
+        }
+    }
+    for (int col = 0; col < RSS6_N_POSE; ++col) {
+        double sum = start[col];
+        for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+            sum += per_leg[col][leg];
+        }
+        out[col] = sum;
+    }
+}
+
 /* The legs' joint frames from their angles (q[6:24]). */
 void rss6i_legs_eval(const rss6_model_cache *cache, const double q[RSS6_N_Q],
                      rss6_leg_frames *out);
@@ -178,7 +201,7 @@ rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double
 rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data);
 /* qd = G yd and g = dG/dt yd at the pose of the last rss6i_jacobian. */
 void rss6i_rates(const rss6_model *model, rss6_data *data, const double yd[6]);
-/* Scaled G_u condition from data->G into data->cond; SINGULAR above singularity_cond_max. */
+/* Scaled G_u condition from data->G_legs into data->cond; SINGULAR above singularity_cond_max. */
 rss6_status rss6i_gu_condition(const rss6_model *model, rss6_data *data);
 /* Forward kinematics without the entry checks (see rss6_forward_kinematics). */
 rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,

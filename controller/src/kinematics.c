@@ -273,11 +273,6 @@ static rss6_status check_limits(const rss6_model *model, rss6_data *data)
 
 rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data)
 {
-    for (int i = 0; i < RSS6_N_POSE; ++i) {
-        for (int j = 0; j < RSS6_N_POSE; ++j) {
-            data->G[i][j] = i == j ? 1.0 : 0.0;
-        }
-    }
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
         double s2 = data->legs.s2[leg], c3 = data->legs.c3[leg];
         if (fabs(s2) < LEG_SINGULAR_EPS || fabs(c3) < LEG_SINGULAR_EPS) {
@@ -290,11 +285,6 @@ rss6_status rss6i_jacobian(const rss6_model *model, rss6_data *data)
     legs_jacobian_rows(model, &data->model_cache, &data->legs, data->E, data->anchors_B,
                        data->G_legs);
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
-        for (int k = 0; k < 3; ++k) {
-            for (int j = 0; j < RSS6_N_POSE; ++j) {
-                data->G[RSS6_Q_LEG(leg, k)][j] = data->G_legs[k][j][leg];
-            }
-        }
         for (int j = 0; j < RSS6_N_POSE; ++j) {
             Gu[leg][j] = data->G_legs[0][j][leg];
         }
@@ -395,7 +385,7 @@ rss6_status rss6i_gu_condition(const rss6_model *model, rss6_data *data)
     double scaled[6][6];
     for (int i = 0; i < RSS6_N_POSE; ++i) {
         for (int j = 0; j < RSS6_N_POSE; ++j) {
-            double g = data->G[RSS6_Q_LEG(i, 0)][j];
+            double g = data->G_legs[0][j][i];
             scaled[i][j] = j < 3 ? g : g / L;
         }
     }
@@ -446,8 +436,10 @@ rss6_status rss6_loop_jacobian(const rss6_model *model, rss6_data *data, const d
         rss6i_rates(model, data, yd);
     }
     for (int i = 0; i < RSS6_N_Q; ++i) {
-        for (int j = 0; G_out != NULL && j < RSS6_N_POSE; ++j) {
-            G_out[RSS6_N_POSE * i + j] = data->G[i][j];
+        for (int j = 0; G_out != NULL && j < RSS6_N_POSE; ++j) { /* identity, then the legs */
+            G_out[RSS6_N_POSE * i + j] = i < RSS6_N_POSE ? (i == j ? 1.0 : 0.0)
+                                         : data->G_legs[(i - RSS6_N_POSE) % 3][j]
+                                                       [(i - RSS6_N_POSE) / 3];
         }
         if (g_out != NULL) {
             g_out[i] = yd != NULL ? data->g[i] : 0.0;

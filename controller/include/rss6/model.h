@@ -100,9 +100,10 @@ typedef struct rss6_data {
     rss6_leg_frames legs;                   /* joint frames at q */
     double qd[RSS6_N_Q];
     double qdd[RSS6_N_Q];
-    double G[RSS6_N_Q][RSS6_N_POSE];        /* dgamma/dy */
-    double G_legs[3][RSS6_N_POSE][RSS6_N_LEGS]; /* the legs' rows of G, leg-indexed:
-                                             * G_legs[j][col][leg] = G[RSS6_Q_LEG(leg, j)][col] */
+    double G_legs[3][RSS6_N_POSE][RSS6_N_LEGS]; /* G = dgamma/dy by its legs' rows,
+                                             * leg-indexed: G_legs[j][col][leg] =
+                                             * G[RSS6_Q_LEG(leg, j)][col] (G's first six
+                                             * rows are the identity); G_legs[0] is G_u^T */
     double g[RSS6_N_Q];                     /* dG/dt * yd */
     double tau_id[RSS6_N_Q];                /* RNEA result */
     double Gu_inv[RSS6_N_POSE][RSS6_N_POSE]; /* G_u^-1 (Gauss-Jordan, partial pivoting) */
