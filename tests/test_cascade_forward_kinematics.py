@@ -18,6 +18,9 @@ def test_measured_pose_closes_the_measured_cranks_to_the_fk_tolerance(robot, cor
     controller = CascadeController(robot, kind="circle")
     tolerance_rad = controller._config.fk_tolerance_rad
     assert tolerance_rad == pytest.approx(1e-6 * 2.0 * np.pi / robot["servo.ticks_per_rev"])
+    # never below the public FK's 1e-12 rad, which rounding still reaches
+    fine_encoder = CascadeController(robot, overrides={"servo.ticks_per_rev": 2.0 ** 40})
+    assert fine_encoder._config.fk_tolerance_rad == 1e-12
     goal = controller.reset()
     u, _ = core.expected_torques(robot.home_pose, np.zeros(6), np.zeros(6))
     current = (u - robot.array("controller.torque_offset")) / robot.array(

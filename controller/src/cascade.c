@@ -283,8 +283,10 @@ int rss6_cascade_configure(rss6_cascade_config *config, const double *s,
     config->recovery_tolerance_m = s[S_TOL_POSITION];
     config->recovery_tolerance_rad = s[S_TOL_ANGLE];
     /* A millionth of an encoder tick: the FK's residual stays far below the measurement's
-     * resolution, and a warm-started period converges in one chord step (docs/controller.md). */
-    config->fk_tolerance_rad = 1e-6 * 2.0 * 3.14159265358979323846 / s[S_TICKS];
+     * resolution, and a warm-started period converges in one chord step (docs/controller.md);
+     * never tighter than the public FK's test, which rounding allows. */
+    config->fk_tolerance_rad = fmax(1e-6 * 2.0 * 3.14159265358979323846 / s[S_TICKS],
+                                    RSS6_FK_TOLERANCE_RAD);
     const rss6_monitor_config monitor = {
         .force_on_N = s[S_FORCE_ON], .force_off_N = s[S_FORCE_OFF],
         .moment_on_Nm = s[S_MOMENT_ON], .moment_off_Nm = s[S_MOMENT_OFF],
