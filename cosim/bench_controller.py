@@ -4,9 +4,11 @@ Both FMUs are built on the same shared adaptor and called the same way through f
 FMU2Slave. The controller is driven like a perfect servo would drive it (measured cranks at
 the previous goal, currents of the nominal gravity load) while it tracks the paper's circle;
 only the doStep calls are timed, interleaved with the trivial FMU's, so both see the same
-machine load. Figures: median per-call time in µs and the ratio (target: at most 2), and
-the instructions of one control period of the controller (callgrind, the controller alone;
-with ``--json FILE`` the callgrind file is kept as FILE with the suffix ``.callgrind``).
+machine load. Figures: median per-call time in µs and the ratio (target: at most 2), the
+same for a second controller without the goal's feedforward (``deflection_compensation``
+0), and the instructions of one control period of the controller (callgrind, the controller
+alone; with ``--json FILE`` the callgrind file is kept as FILE with the suffix
+``.callgrind``).
 """
 from __future__ import annotations
 
@@ -30,7 +32,7 @@ from rss6.paths import FMU_BUILD_DIR
 TARGET_RATIO = 2.0
 
 
-def _open(name: str, start_values: dict[str, str] | None = None):
+def _open(name: str, start_values: dict[str, str | float] | None = None):
     path = FMU_BUILD_DIR / f"{name}.fmu"
     description = read_model_description(str(path))
     slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(path)),
@@ -40,7 +42,10 @@ def _open(name: str, start_values: dict[str, str] | None = None):
     slave.setupExperiment(startTime=0.0)
     vrs = {v.name: v.valueReference for v in description.modelVariables}
     for key, value in (start_values or {}).items():
-        slave.setString([vrs[key]], [value])
+        if isinstance(value, str):
+            slave.setString([vrs[key]], [value])
+        else:
+            slave.setReal([vrs[key]], [value])
     slave.enterInitializationMode()
     slave.exitInitializationMode()
     return slave, vrs
@@ -54,19 +59,24 @@ def _timed(call) -> float:
 
 class _PerfectServoDrive:
     """CascadeController.fmu tracking the circle, its measured cranks at its previous goals
-    and its currents those of the nominal gravity load at home (a perfect servo)."""
+    and its currents those of the nominal gravity load at home (a perfect servo). With
+    `feedforward` False, `controller.deflection_compensation` is 0: the goals are the IK's
+    crank angles and the command's drive torques are not evaluated."""
 
-    def __init__(self):
+    def __init__(self, feedforward: bool = True):
         robot = load_robot()
         self.period_s = robot["bus.control_period_s"]
-        self.fmu, vrs = _open("CascadeController", {"controller.trajectory.kind": "circle"})
+        settings = {} if feedforward else {"controller.deflection_compensation": 0.0}
+        self.fmu, vrs = _open("CascadeController",
+                              {"controller.trajectory.kind": "circle", **settings})
         names = lambda prefix: [vrs[f"{prefix}[{i}]"] for i in range(1, 7)]  # noqa: E731
         self.position, self.goal, self.mode = names("position"), names("goal_position"), \
             [vrs["mode"]]
         u, _ = ControllerCore(robot).expected_torques(robot.home_pose, np.zeros(6), np.zeros(6))
         gain = robot.array("controller.torque_per_current")
         offset = robot.array("controller.torque_offset")
-        self.fmu.setReal(self.position, list(CascadeController(robot).reset()))
+        self.fmu.setReal(self.position,
+                         list(CascadeController(robot, overrides=settings).reset()))
         self.fmu.setReal(names("current"), list((u - offset) / gain))
 
     def do_step(self, k: int) -> None:
@@ -109,20 +119,24 @@ def instructions_per_period(steps: int, callgrind_file: Path) -> float:
 
 def measure(args: argparse.Namespace) -> dict:
     steps = 2000 if args.quick else 20000
-    controller = _PerfectServoDrive()
+    controller, without_feedforward = _PerfectServoDrive(), _PerfectServoDrive(feedforward=False)
     trivial, trivial_vrs = _open("Trivial")
-    controller_us, trivial_us = [], []
+    controller_us, without_feedforward_us, trivial_us = [], [], []
     modes = set()
     for k in range(steps):
         controller_us.append(_timed(lambda: controller.do_step(k)))
+        without_feedforward_us.append(_timed(lambda: without_feedforward.do_step(k)))
         trivial.setReal([trivial_vrs["u"]], [float(k)])
         trivial_us.append(_timed(lambda: trivial.doStep(k * controller.period_s,
                                                         controller.period_s)))
         modes.add(controller.follow())
+        modes.add(without_feedforward.follow())
     controller.close()
+    without_feedforward.close()
     trivial.terminate()
     trivial.freeInstance()
     dostep_us = statistics.median(controller_us)
+    without_feedforward_dostep_us = statistics.median(without_feedforward_us)
     trivial_dostep_us = statistics.median(trivial_us)
     counted_steps = 200 if args.quick else 2000
     with tempfile.TemporaryDirectory(prefix="rss6-bench-") as folder:
@@ -137,6 +151,10 @@ def measure(args: argparse.Namespace) -> dict:
         "target_ratio": TARGET_RATIO,
         "meets_target": dostep_us / trivial_dostep_us <= TARGET_RATIO,
         "dostep_mean_us": statistics.fmean(controller_us),
+        # the same without the goal's feedforward (deflection_compensation 0): what the
+        # monitor, the command's check and its IK cost alone
+        "dostep_without_feedforward_us": without_feedforward_dostep_us,
+        "ratio_without_feedforward": without_feedforward_dostep_us / trivial_dostep_us,
         "trivial_dostep_mean_us": statistics.fmean(trivial_us),
         "steps": steps,
         "modes_seen": sorted(modes),

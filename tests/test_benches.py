@@ -33,6 +33,8 @@ def test_bench_controller_times_both_fmus_while_tracking():
     figures = measure(quick())
     assert figures["dostep_us"] > 0.0 and figures["trivial_dostep_us"] > 0.0
     assert figures["ratio"] == pytest.approx(figures["dostep_us"] / figures["trivial_dostep_us"])
+    assert figures["ratio_without_feedforward"] == pytest.approx(
+        figures["dostep_without_feedforward_us"] / figures["trivial_dostep_us"])
     assert figures["modes_seen"] == [0]          # the perfect-servo drive never stops it
     assert figures["steps"] == 2000
     # callgrind counted the controller's periods only: thousands of instructions each

@@ -325,6 +325,14 @@ static rss6_status crank_goal(const rss6_cascade_config *config, rss6_cascade *c
     if (!rss6i_all_finite(rate, 6) || !rss6i_all_finite(acc, 6)) {
         return RSS6_ERR_NONFINITE_INPUT;
     }
+    if (config->deflection_rad_per_Nm == 0.0) {
+        /* no feedforward: the servo model's integral stays 0, so e = 0 and the goal is the
+         * IK's crank angle; the drive torque is not needed */
+        for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
+            goal_rad[leg] = data->q[RSS6_Q_LEG(leg, RSS6_JOINT_CRANK)];
+        }
+        return RSS6_OK;
+    }
     double u[6];
     rss6i_rates(&config->model, data, rate);
     rss6i_torques_from_jacobian(&config->model, data, acc, u);
