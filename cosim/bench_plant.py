@@ -48,8 +48,8 @@ def run_fmu(goal_ticks: np.ndarray, read_truth: bool
     """Wall and CPU time per step (s) of the FMU run, and its recorded truth if `read_truth`.
 
     The FMU is driven as the master drives it (``cosim.slave.FmuSlave``: value references
-    resolved once into groups, one FMI call per group and type on preallocated ctypes
-    arrays), not through fmpy's list-building convenience calls.
+    resolved once into groups, one FMI call per group and type through the master's C
+    calls, ``cosim._fmi_calls``), not through fmpy's list-building convenience calls.
     """
     pose = circle_pose(load_robot().home_pose, 0.0)
     slave = FmuSlave("bench", FMU_PATH)

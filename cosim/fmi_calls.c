@@ -102,8 +102,6 @@ static int TypeCall_init(TypeCall *self, PyObject *args, PyObject *kwargs)
     return 0;
 }
 
-/* read(values: list) -> status: get into the buffer; on a status up to fmi2Warning (1)
- * append the values to `values`. */
 static int initialised(const TypeCall *self)
 {
     if (self->get == NULL) {
@@ -113,6 +111,8 @@ static int initialised(const TypeCall *self)
     return 1;
 }
 
+/* read(values: list) -> status: get into the buffer; on a status up to fmi2Warning (1)
+ * append the values to `values`. */
 static PyObject *TypeCall_read(TypeCall *self, PyObject *values)
 {
     if (!initialised(self)) {

@@ -270,7 +270,7 @@ int rss6_cascade_configure(rss6_cascade_config *config, const double *s,
     /* Static stiffness of the servo's P loop: torque per radian of position error. */
     double stiffness_Nm_per_rad = s[S_P_GAIN] / 8.0 * s[S_SUPPLY] / s[S_PWM_FULL]
                                   * s[S_EFFICIENCY] * s[S_GEAR_RATIO] * s[S_TORQUE_CONSTANT]
-                                  / s[S_RESISTANCE] * s[S_TICKS] / (2.0 * 3.14159265358979323846);
+                                  / s[S_RESISTANCE] * s[S_TICKS] / (2.0 * RSS6_PI);
     config->deflection_rad_per_Nm =
         stiffness_Nm_per_rad > 0.0 ? s[S_DEFLECTION] / stiffness_Nm_per_rad : 0.0;
     /* Integral to proportional gain of the servo's PI (Ki / Kp, 1/s) and the drive's velocity
@@ -285,7 +285,7 @@ int rss6_cascade_configure(rss6_cascade_config *config, const double *s,
     /* A millionth of an encoder tick: the FK's residual stays far below the measurement's
      * resolution, and a warm-started period converges in one chord step (docs/controller.md);
      * never tighter than the public FK's test, which rounding allows. */
-    config->fk_tolerance_rad = fmax(1e-6 * 2.0 * 3.14159265358979323846 / s[S_TICKS],
+    config->fk_tolerance_rad = fmax(1e-6 * 2.0 * RSS6_PI / s[S_TICKS],
                                     RSS6_FK_TOLERANCE_RAD);
     const rss6_monitor_config monitor = {
         .force_on_N = s[S_FORCE_ON], .force_off_N = s[S_FORCE_OFF],

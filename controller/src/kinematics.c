@@ -181,6 +181,12 @@ static double near_zero_angle(double s, double c)
     return atan2(s, c);
 }
 
+/* a - b for two angles given by their sines and cosines, near zero (near_zero_angle). */
+static double angle_between(double sin_a, double cos_a, double sin_b, double cos_b)
+{
+    return near_zero_angle(sin_a * cos_b - cos_a * sin_b, cos_a * cos_b + sin_a * sin_b);
+}
+
 /* IK first stage of every leg at y: data->pose, R_BP, E, anchors_B, q[0:6] and the legs'
  * sines and cosines. */
 static rss6_status pose_trig(const rss6_model *model, rss6_data *data, const double y[6])
@@ -223,13 +229,13 @@ rss6_status rss6i_pose_ik(const rss6_model *model, rss6_data *data, const double
 static void crank_angles(rss6_data *data)
 {
     const rss6_leg_frames *frames = &data->legs;
-    int near = data->crank_reference_ok && data->crank_reference_valid;
+    int near = data->crank_reference_ok && data->fk_start_valid; /* an FK has converged */
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
         double s1 = frames->s1[leg], c1 = frames->c1[leg], angle;
         if (near) {
-            double s = data->crank_reference_sin[leg], c = data->crank_reference_cos[leg];
             angle = data->crank_reference_rad[leg]
-                    + near_zero_angle(s1 * c - c1 * s, c1 * c + s1 * s);
+                    + angle_between(s1, c1, data->crank_reference_sin[leg],
+                                    data->crank_reference_cos[leg]);
         } else {
             angle = atan2(s1, c1);
         }
@@ -558,8 +564,7 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
         for (int i = 0; i < RSS6_N_LEGS; ++i) { /* q_a - theta1, wrapped, from sin and cos */
             double s1 = trig_known ? data->fk_start_crank_sin[i] : data->legs.s1[i];
             double c1 = trig_known ? data->fk_start_crank_cos[i] : data->legs.c1[i];
-            residual[i] = near_zero_angle(sin_q_a[i] * c1 - cos_q_a[i] * s1,
-                                          cos_q_a[i] * c1 + sin_q_a[i] * s1);
+            residual[i] = angle_between(sin_q_a[i], cos_q_a[i], s1, c1);
             double size = fabs(residual[i]);
             largest = size > largest ? size : largest; /* fmax's: a NaN residual is skipped */
         }
@@ -619,7 +624,6 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
         data->crank_reference_cos[i] = cos_q_a[i];
     }
     data->fk_start_valid = 1;
-    data->crank_reference_valid = 1;
     return RSS6_OK;
 }
 

@@ -159,7 +159,6 @@ void rss6_data_init(rss6_data *data)
     data->fk_previous_inverse_valid = 0;
     data->fk_chord_steps_ok = 0;
     data->condition_bound_ok = 0;
-    data->crank_reference_valid = 0;
     data->crank_reference_ok = 0;
     data->model_checked = 0;
     data->model_cache_valid = 0;

@@ -132,9 +132,8 @@ typedef struct rss6_data {
                                              * calls within the FK tolerance; 0 (the
                                              * default): Newton, G at every step */
     double crank_reference_rad[RSS6_N_LEGS]; /* the last converged FK's measured cranks */
-    double crank_reference_sin[RSS6_N_LEGS]; /* and their sines and cosines */
-    double crank_reference_cos[RSS6_N_LEGS];
-    int crank_reference_valid;              /* 0 until an FK has converged */
+    double crank_reference_sin[RSS6_N_LEGS]; /* and their sines and cosines (valid with */
+    double crank_reference_cos[RSS6_N_LEGS]; /* fk_start_valid) */
     int crank_reference_ok;                 /* 1 (set by the cascade only): the crank angles
                                              * of rss6_check_pose are the reference plus the
                                              * angle between (the same within rounding, no
