@@ -236,13 +236,26 @@ def test_bad_parameters_fail_initialisation_with_a_named_message(name, value):
     assert name in " ".join(messages)
 
 
-def test_step_size_must_be_a_multiple_of_the_control_period():
-    messages = []
-    slave = instantiate(messages)
-    with pytest.raises(FMICallException):
-        slave.doStep(0.0, 1.5 * PERIOD_S)
-    assert "not a whole multiple of bus.control_period_s" in " ".join(messages)
-    slave.freeInstance()
+def test_a_1_ms_master_gets_the_samples_of_a_2_ms_master(tmp_path):
+    """The 2 ms control period stays inside: at 1 ms steps the periods run at the same
+    instants (every other step) and the outputs hold in between."""
+    inputs, _ = record_python_run(0.7)
+    columns = [("time", float)] + [(n, float) for p in ("position", "velocity", "current")
+                                   for n in names(p)]
+    csv_path = tmp_path / "inputs.csv"
+    write_csv(str(csv_path), np.array(inputs, dtype=columns))
+    outputs = [n for p in OUTPUT_ARRAYS for n in names(p)] + ["mode"]
+    runs = {step: simulate_fmu(str(FMU), stop_time=len(inputs) * PERIOD_S, step_size=step,
+                               output_interval=step, input=read_csv(str(csv_path)),
+                               start_values={"controller.trajectory.kind": "circle"},
+                               output=outputs)
+            for step in (PERIOD_S, PERIOD_S / 2)}
+    fine, coarse = runs[PERIOD_S / 2], runs[PERIOD_S]
+    assert len(fine) == 2 * len(coarse) - 1
+    assert {Mode.COLLISION_STOP, Mode.COMPLIANT} <= set(coarse["mode"])
+    for name in outputs:
+        assert_allclose(fine[name][::2], coarse[name], rtol=0, atol=0, err_msg=name)
+        assert_allclose(fine[name][2::2], fine[name][1::2], rtol=0, atol=0, err_msg=name)
 
 
 def test_nonfinite_input_faults_holds_and_is_logged():

@@ -471,18 +471,9 @@ static fmi2Status exit_initialization(void *data, const FmuEnv *env)
 static fmi2Status do_step(void *data, fmi2Real t, fmi2Real h, const FmuEnv *env)
 {
     BusFmu *bus = data;
-    const double period_s = bus->v.control_period[0];
-    const double tolerance_s = 1e-9 * period_s;
-    const double end_s = t + h;
-    long first = (long)ceil((t - tolerance_s) / period_s);
-    if (bus->next_cycle < first) {
-        bus->next_cycle = first; /* the importer skipped time: no cycles in the gap */
-    }
-    for (;;) {
-        double start_s = (double)bus->next_cycle * period_s;
-        if (start_s >= end_s - tolerance_s) {
-            break;
-        }
+    const double tolerance_s = 1e-9 * bus->v.control_period[0];
+    double start_s;
+    while (fmu_next_period(&bus->next_cycle, t, h, bus->v.control_period[0], &start_s)) {
         deliver_due(bus, start_s + tolerance_s);
         if (bus->bus_free_s <= start_s + tolerance_s) {
             run_cycle(bus, 1, start_s);
@@ -491,9 +482,8 @@ static fmi2Status do_step(void *data, fmi2Real t, fmi2Real h, const FmuEnv *env)
                         start_s, bus->state.cycle_time_s);
             }
         }
-        bus->next_cycle += 1;
     }
-    deliver_due(bus, end_s + tolerance_s);
+    deliver_due(bus, t + h + tolerance_s);
     return fmi2OK;
 }
 

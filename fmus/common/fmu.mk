@@ -8,16 +8,19 @@
 # folder with modelDescription.xml and the model's headers; SOURCES: the model's .c files
 # (the adaptor fmus/common/fmi2_cosim.c is added); EXTRA_FLAGS: extra -I/-D/-l flags
 # (optional); RESOURCES_DIR: a folder zipped as resources/ (optional).
+# -fvisibility=hidden: the binary exports only the fmi2* functions (their declarations in
+# fmi2Functions.h carry FMI2_Export = visibility default), so a host that loads several FMUs
+# RTLD_GLOBAL never binds one FMU's call to another's FMU_MODEL, fmu_log or rss6_* symbol.
 ifndef FMU_COMMON_MK_INCLUDED
 FMU_COMMON_MK_INCLUDED := 1
 FMU_COMMON_DIR := fmus/common
-FMU_COMMON_DEPS := fmus/common/fmi2_cosim.c $(wildcard fmus/common/*.h)
+FMU_COMMON_DEPS := fmus/common/fmi2_cosim.c fmus/common/fmu.mk $(wildcard fmus/common/*.h)
 FMU_PACKAGER := fmus/common/make_fmu.py
 
 define c_fmu
 $(FMU_BUILD)/$(1)/binaries/linux64/$(1).so: $(3) $(FMU_COMMON_DEPS) $(wildcard $(2)/*.h)
 	@mkdir -p $$(@D)
-	$(CC) $(CFLAGS_C99) -shared -fvisibility=default -I$(FMU_COMMON_DIR) -I$(2) $(4) \
+	$(CC) $(CFLAGS_C99) -shared -fvisibility=hidden -I$(FMU_COMMON_DIR) -I$(2) $(4) \
 	    -o $$@ $(3) $(FMU_COMMON_DIR)/fmi2_cosim.c -lm
 
 $(FMU_BUILD)/$(1).fmu: $(2)/modelDescription.xml $(FMU_BUILD)/$(1)/binaries/linux64/$(1).so \

@@ -14,6 +14,7 @@
 #ifndef RSS6_FMU_MODEL_H
 #define RSS6_FMU_MODEL_H
 
+#include <math.h>
 #include <stddef.h>
 
 #include "fmi2Functions.h"
@@ -75,6 +76,29 @@ typedef struct {
     FmuAccess (*get_string)(const void *data, fmi2ValueReference vr, fmi2String *value);
     FmuAccess (*set_string)(void *data, fmi2ValueReference vr, fmi2String value, FmuPhase phase);
 } FmuModel;
+
+/* Periodic models (a controller, a bus) keep their own period inside and accept any
+ * communication step: period k starts at k * period_s, and a step [t, t + h) runs the
+ * periods that start in it (1e-9 of a period of tolerance on both ends), so a master that
+ * steps every 1 ms sees the same samples as one that steps every period, outputs held in
+ * between. Call in a loop from do_step: each call that returns 1 writes the next period's
+ * start time to *start_s and advances *next_period (0 after a reset); periods before t
+ * (skipped time) are not run. */
+static inline int fmu_next_period(long *next_period, double t, double h, double period_s,
+                                  double *start_s)
+{
+    const double tolerance_s = 1e-9 * period_s;
+    long first = (long)ceil((t - tolerance_s) / period_s);
+    if (*next_period < first) {
+        *next_period = first;
+    }
+    *start_s = (double)*next_period * period_s;
+    if (*start_s >= t + h - tolerance_s) {
+        return 0;
+    }
+    *next_period += 1;
+    return 1;
+}
 
 /* Defined by the model. */
 extern const FmuModel FMU_MODEL;

@@ -6,8 +6,9 @@
  * written with modelDescription.xml by fmus/controller/generate.py from models/robot.toml and
  * the core's settings table, so no start value is typed twice. Parameters are the settings
  * array (Real, or Integer for whole-number keys) plus two strings. exit_initialization
- * validates them (rss6_cascade_configure names a bad one); do_step runs one control period
- * per bus.control_period_s in the communication step.
+ * validates them (rss6_cascade_configure names a bad one); do_step runs the control periods
+ * (every bus.control_period_s) that start in the communication step, whatever its size, and
+ * holds the outputs in between (fmu_next_period).
  */
 #include <math.h>
 #include <string.h>
@@ -31,6 +32,7 @@ typedef struct {
     /* model and workspace, built at exit_initialization */
     rss6_cascade_config config;
     rss6_cascade cascade;
+    long next_period; /* control period k starts at k * bus.control_period_s */
 } CascadeData;
 
 static void setup_defaults(void *data)
@@ -87,15 +89,8 @@ static const char *nonfinite_input(const rss6_cascade_input *input, int *index)
 static fmi2Status do_step(void *data, fmi2Real t, fmi2Real h, const FmuEnv *env)
 {
     CascadeData *d = data;
-    double periods = h / d->config.period_s;
-    long n = lround(periods);
-    if (n < 1 || fabs(periods - (double)n) > 1e-6 * periods) {
-        fmu_log(env, fmi2Error, "logStatusError",
-                "step size %g s at t = %g s is not a whole multiple of bus.control_period_s = %g s",
-                h, t, d->config.period_s);
-        return fmi2Error;
-    }
-    for (long k = 0; k < n; ++k) {
+    double start_s;
+    while (fmu_next_period(&d->next_period, t, h, d->config.period_s, &start_s)) {
         rss6_status status = rss6_cascade_step(&d->config, &d->cascade, &d->input, &d->output);
         if (status != RSS6_OK) {
             int index;
@@ -103,11 +98,11 @@ static fmi2Status do_step(void *data, fmi2Real t, fmi2Real h, const FmuEnv *env)
             if (bad != NULL) {
                 fmu_log(env, fmi2Discard, "logStatusDiscard",
                         "input %s[%d] is not finite at t = %g s: FAULT, holding the last goal",
-                        bad, index, t);
+                        bad, index, start_s);
             } else {
                 fmu_log(env, fmi2Discard, "logStatusDiscard",
                         "the measured state cannot be explained by the model (%s) at t = %g s: "
-                        "FAULT, holding the last goal", rss6_status_name(status), t);
+                        "FAULT, holding the last goal", rss6_status_name(status), start_s);
             }
             return fmi2Discard;
         }
