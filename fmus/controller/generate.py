@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import uuid
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -23,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "common"))
 
 from controller.cascade import settings_from_robot, settings_table  # noqa: E402
-from fmi2_model_description import (element_names, model_description as document,  # noqa: E402
+from fmi2_model_description import (document_guid, element_names, model_description as document,  # noqa: E402
                                     scalar_variable)
 from models.params import load_robot  # noqa: E402
 
@@ -106,10 +105,10 @@ def model_variables(robot) -> tuple[list[str], list[int], list[str]]:
     return variables, outputs, units_used
 
 
-def model_description(robot, guid: str) -> str:
+def model_description(robot) -> str:
     variables, outputs, units = model_variables(robot)
     return document(
-        "CascadeController", guid,
+        "CascadeController",
         "Three-layer cascaded controller of the rss6 6-RSS robot: force monitor, impedance "
         "layer, feasibility, IK", "fmus/controller/generate.py from models/robot.toml",
         robot["bus.control_period_s"], units, variables, outputs)
@@ -149,11 +148,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robot", type=Path, help="parameter file (default models/robot.toml)")
     args = parser.parse_args(argv)
     robot = load_robot(args.robot)
-    unversioned = model_description(robot, "GUID")
-    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, unversioned)) + "}"
+    xml = model_description(robot)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "modelDescription.xml").write_text(model_description(robot, guid))
-    (args.out / "cascade_fmu_generated.h").write_text(c_header(robot, guid))
+    (args.out / "modelDescription.xml").write_text(xml)
+    (args.out / "cascade_fmu_generated.h").write_text(c_header(robot, document_guid(xml)))
     return 0
 
 

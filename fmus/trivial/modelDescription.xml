@@ -3,6 +3,7 @@
   fmiVersion="2.0"
   modelName="Trivial"
   guid="{6f0c2a51-7e1b-4d3e-9a59-1b7f8c2d0a01}"
+  version="0.1.0"
   description="One Real input copied to one Real output each step: baseline for FMU call overhead"
   generationTool="rss6 (hand-written, fmus/common adaptor)"
   variableNamingConvention="structured"
