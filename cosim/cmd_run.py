@@ -37,6 +37,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from cosim.runner import run_scenario
+    from cosim.verdict import describe_failed
 
     path = resolve_scenario(args.scenario)
     out = args.out if args.out is not None else Path("out") / path.stem
@@ -51,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
         if isinstance(value, (int, float, bool, str)) and key != "description":
             print(f"{key:<26} {value:.6g}" if isinstance(value, float) and not isinstance(value, bool)
                   else f"{key:<26} {value}")
+    for line in describe_failed(summary.get("checks", [])):
+        print(line)
     print(f"results, summary.json and plots in {out}/")
     if args.write_reference is not None:
         from cosim.paths import REFERENCE_DIR

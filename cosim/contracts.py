@@ -13,6 +13,10 @@ from cosim.slave import VariableInfo
 
 N_LEGS = 6
 
+# The controller role's `mode` output, by value (docs/contracts.md): the master reads these
+# names in its verdict (cosim.verdict) and its plots.
+MODE_NAMES = ("TRACKING", "COLLISION_STOP", "COMPLIANT", "RECOVERING", "FAULT")
+
 
 @dataclass(frozen=True)
 class Requirement:

@@ -22,6 +22,37 @@ RETURN_ERROR_MM_MAX = 1.0
 
 LEGS = range(1, 7)
 
+# the unit of each pass figure, by its name's suffix (names carry their unit)
+_UNITS = {"_pct": "%", "_ms": "ms", "_deg": "deg", "_mm": "mm"}
+
+
+def judged(figures: dict, limits: Mapping[str, float]) -> dict:
+    """`figures` with ``limits`` (pass figure -> its largest passing value) and ``passed``
+    (every pass figure within its limit; NaN fails)."""
+    return {**figures, "limits": dict(limits),
+            "passed": all(bool(figures[name] <= limit) for name, limit in limits.items())}
+
+
+def figure_checks(figures: Mapping[str, object]) -> list[dict]:
+    """One check per pass figure of `figures` (as `judged` returns them), or one failed
+    ``figures`` check naming why they could not be computed (``figures_error``)."""
+    if "figures_error" in figures:
+        return [check("figures", figures["figures_error"], "computable", None, False)]
+    return [check(name, float(figures[name]), float(limit),
+                  next((u for suffix, u in _UNITS.items() if name.endswith(suffix)), None),
+                  bool(figures[name] <= limit))
+            for name, limit in figures.get("limits", {}).items()]
+
+
+def check(name: str, value, limit, unit: str | None, passed: bool, detail: str | None = None,
+          kind: str = "figure") -> dict:
+    """One entry of a summary's ``checks`` (the schema is in docs/scenarios.md)."""
+    entry = {"name": name, "kind": kind, "value": value, "limit": limit, "unit": unit,
+             "passed": bool(passed)}
+    if detail:
+        entry["detail"] = detail
+    return entry
+
 
 def _columns(results: np.ndarray, base: str, indices) -> np.ndarray:
     """Columns ``base[i]`` for i in `indices`, stacked as (n_rows, len(indices))."""
@@ -55,8 +86,8 @@ def tracking(results: np.ndarray, amplitude_m: float, settle_s: float = 0.0,
     actual = _columns(results, "plant.pose", (1, 2, 3))[keep]
     error_m = np.linalg.norm(actual - wanted, axis=1)
     rms_pct = 100.0 * float(np.sqrt(np.mean(error_m**2))) / amplitude_m
-    return {"rms_error_pct": rms_pct, "max_error_mm": 1e3 * float(np.max(error_m)),
-            "passed": bool(rms_pct <= TRACKING_RMS_PCT_MAX)}
+    return judged({"rms_error_pct": rms_pct, "max_error_mm": 1e3 * float(np.max(error_m))},
+                  {"rms_error_pct": TRACKING_RMS_PCT_MAX})
 
 
 def _band_limited(values: np.ndarray, time_s: np.ndarray, band_s: float
@@ -109,8 +140,7 @@ def id_check(results: np.ndarray, settle_s: float = 0.0, band_s: float = 0.0) ->
             (expected_band[settled] - true_band[settled]) ** 2))) / peak
         dither_Nm = true[centre][settled] - true_band[settled]
         figures["servo_dither_rms_Nm"] = float(np.sqrt(np.mean(dither_Nm ** 2)))
-    return {"rms_diff_pct": rms_pct, **figures,
-            "passed": bool(rms_pct <= ID_RMS_DIFF_PCT_MAX)}
+    return judged({"rms_diff_pct": rms_pct, **figures}, {"rms_diff_pct": ID_RMS_DIFF_PCT_MAX})
 
 
 def wrench_static(results: np.ndarray, settle_s: float = 0.0,
@@ -123,8 +153,8 @@ def wrench_static(results: np.ndarray, settle_s: float = 0.0,
     scale = float(np.max(np.linalg.norm(true, axis=1)))
     error_pct = 100.0 * float(np.max(np.linalg.norm(estimate - true, axis=1))) / scale
     mean_pct = 100.0 * float(np.linalg.norm(np.mean(estimate - true, axis=0))) / scale
-    return {"max_error_pct": error_pct, "mean_error_pct": mean_pct, "true_force_peak_N": scale,
-            "passed": bool(error_pct <= max_error_pct_allowed)}
+    return judged({"max_error_pct": error_pct, "mean_error_pct": mean_pct,
+                   "true_force_peak_N": scale}, {"max_error_pct": max_error_pct_allowed})
 
 
 def collision(results: np.ndarray, onset_s: float | None = None,
@@ -161,8 +191,8 @@ def collision(results: np.ndarray, onset_s: float | None = None,
             if np.all(speed[window] <= rest_speed_m_s):
                 stop_ms = round(1e3 * (t[k] - onset_s), 9)
                 break
-    return {"detect_ms": float(detect_ms), "stop_ms": float(stop_ms),
-            "passed": bool(detect_ms <= DETECT_MS_MAX and stop_ms <= STOP_MS_MAX)}
+    return judged({"detect_ms": float(detect_ms), "stop_ms": float(stop_ms)},
+                  {"detect_ms": DETECT_MS_MAX, "stop_ms": STOP_MS_MAX})
 
 
 def platform_point(results: np.ndarray, point_P_m) -> np.ndarray:
@@ -198,10 +228,10 @@ def comply(results: np.ndarray, force_on_s: float, force_off_s: float, force_N: 
     cosine = float(moved @ force / (np.linalg.norm(moved) * np.linalg.norm(force) + 1e-300))
     direction_deg = float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
     return_mm = 1e3 * float(np.linalg.norm(position[-1] - position[start]))
-    return {"direction_error_deg": direction_deg, "return_error_mm": return_mm,
-            "moved_mm": 1e3 * float(np.linalg.norm(moved)),
-            "passed": bool(direction_deg <= DIRECTION_ERROR_DEG_MAX
-                           and return_mm <= RETURN_ERROR_MM_MAX)}
+    return judged({"direction_error_deg": direction_deg, "return_error_mm": return_mm,
+                   "moved_mm": 1e3 * float(np.linalg.norm(moved))},
+                  {"direction_error_deg": DIRECTION_ERROR_DEG_MAX,
+                   "return_error_mm": RETURN_ERROR_MM_MAX})
 
 
 FIGURES: dict[str, Callable[..., dict]] = {
@@ -215,8 +245,10 @@ def compute_figures(options: Mapping[str, object], results: np.ndarray) -> dict:
 
     ``also = ["id_check", ...]`` adds those kinds' figures too (given only ``settle_s``);
     they are reported, their verdict is ``<kind>_passed`` and does not enter ``passed``.
-    Figures that cannot be computed from these results (a signal not recorded, a run that
-    ends before the settle time) give ``figures_error`` and ``passed = False``.
+    ``checks`` lists the kind's pass figures, each with its limit and verdict
+    (`figure_checks`); ``passed`` is their conjunction. Figures that cannot be computed
+    from these results (a signal not recorded, a run that ends before the settle time) give
+    ``figures_error``, a failed ``figures`` check and ``passed = False``.
     """
     options = dict(options)
     kind = options.pop("kind", None)
@@ -230,8 +262,11 @@ def compute_figures(options: Mapping[str, object], results: np.ndarray) -> dict:
         figures = FIGURES[kind](results, **options)
         for extra in also:
             for key, value in FIGURES[extra](results, settle_s=options.get("settle_s", 0.0)).items():
-                figures[f"{extra}_passed" if key == "passed" else key] = value
-        return figures
+                if key != "limits":
+                    figures[f"{extra}_passed" if key == "passed" else key] = value
     except (KeyError, ValueError) as error:
         # e.g. a run shortened before the scenario's event: the run stands, the verdict fails
-        return {"figures_error": str(error.args[0] if error.args else error), "passed": False}
+        figures = {"figures_error": str(error.args[0] if error.args else error), "passed": False}
+    figures["checks"] = figure_checks(figures)
+    figures.pop("limits", None)
+    return figures

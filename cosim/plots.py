@@ -9,6 +9,8 @@ from typing import Mapping
 
 import numpy as np
 
+from cosim.contracts import MODE_NAMES
+
 
 def _pyplot():
     import matplotlib
@@ -90,8 +92,7 @@ def stages_plot(results, out_dir: Path) -> list[Path]:
     fig, (ax_mode, ax_force, ax_pos) = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     t = results["time"]
     ax_mode.step(t, results["controller.mode"], where="post")
-    ax_mode.set(ylabel="mode", yticks=[0, 1, 2, 3, 4],
-                yticklabels=["TRACKING", "COLLISION_STOP", "COMPLIANT", "RECOVERING", "FAULT"])
+    ax_mode.set(ylabel="mode", yticks=range(len(MODE_NAMES)), yticklabels=MODE_NAMES)
     for i, axis in enumerate("xyz", 1):
         if _has(results, f"plant.true_wrench[{i}]"):
             ax_force.plot(t, results[f"plant.true_wrench[{i}]"], label=f"F_{axis} true")

@@ -12,7 +12,7 @@ import tempfile
 import time as wallclock
 from fractions import Fraction
 from pathlib import Path
-from typing import Mapping
+from typing import Callable, Mapping
 
 from cosim.contracts import CONTRACTS, check_contract
 from cosim.errors import ContractError, ScenarioError, SimulationError
@@ -22,6 +22,7 @@ from cosim.scenario import Scenario, apply_overrides, load_scenario
 from cosim.signals import make_signal
 from cosim.slave import FmuSlave
 from cosim.ssd import SystemStructure, read_ssd
+from cosim.verdict import HEALTH_SIGNALS, health_checks, verdict
 
 
 def base_step(steps_s: Mapping[str, float]) -> tuple[float, dict[str, int]]:
@@ -97,6 +98,18 @@ def _parameters(scenario: Scenario, system: SystemStructure, slaves) -> dict[str
     return parameters
 
 
+def recorded_signals(scenario: Scenario, slaves: Mapping[str, FmuSlave]) -> list[str]:
+    """The scenario's recorded signals and the ones the verdict reads (`HEALTH_SIGNALS`),
+    where the system has them."""
+    extra = []
+    for name in HEALTH_SIGNALS:
+        component, variable = split_name(name)
+        if (name not in scenario.record and component in slaves
+                and variable in slaves[component].variables()):
+            extra.append(name)
+    return list(scenario.record) + extra
+
+
 def build_execution(scenario: Scenario, system: SystemStructure,
                     slaves: Mapping[str, FmuSlave]) -> tuple[Execution, int, FixedStepAlgorithm]:
     """Wire `slaves` per `system` and `scenario` into an execution; return it, the stop tick
@@ -123,7 +136,7 @@ def build_execution(scenario: Scenario, system: SystemStructure,
         every = max(multiples.values())
         if scenario.record_interval_s is not None:
             every = max(1, round(scenario.record_interval_s / base_s))
-        execution.record(scenario.record, every_ticks=every)
+        execution.record(recorded_signals(scenario, slaves), every_ticks=every)
     except (KeyError, ValueError) as error:
         raise ScenarioError(f"{scenario.path}: {error.args[0] if error.args else error}") from error
     algorithm = FixedStepAlgorithm(scenario.algorithm, scenario.order)
@@ -181,13 +194,24 @@ def summarize(scenario: Scenario, report: RunReport, steps_s: Mapping[str, float
     if scenario.realtime:
         summary["overruns"] = report.overruns
         summary["max_lateness_s"] = report.max_lateness_s
-    summary.update(compute_figures(scenario.figures, report.results))
+    figures = compute_figures(scenario.figures, report.results)
+    checks = figures.pop("checks", []) + health_checks(report.results, scenario.expect,
+                                                       shortened=_shortened(scenario))
+    summary.update(figures)
+    summary["checks"] = checks
+    summary["failed_checks"] = [c["name"] for c in checks if not c["passed"]]
+    summary["passed"] = verdict(checks)
     return summary
+
+
+def _shortened(scenario: Scenario) -> bool:
+    declared = scenario.declared_stop_time_s
+    return declared is not None and scenario.stop_time_s < declared - 1e-12
 
 
 def run_scenario(scenario: str | Path, out_dir: Path | None = None,
                  sets: Mapping[str, str] | None = None, swaps: Mapping[str, Path] | None = None,
-                 progress: bool = False) -> dict:
+                 progress: bool | Callable[[int, int], None] = False) -> dict:
     """Run the scenario file `scenario` and return its summary.
 
     Parameters
@@ -196,7 +220,7 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
     out_dir : folder for summary.json, results.csv/.npy and plots (None: nothing written)
     sets : ``component.parameter`` -> value (or ``scenario.stop_time_s`` -> value)
     swaps : role -> FMU path
-    progress : draw a progress bar on stderr
+    progress : draw a progress bar on stderr (True), or call ``progress(tick, stop_tick)``
 
     Raises
     ------
@@ -220,7 +244,8 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
     out = Path(out_dir) if out_dir is not None else None
     try:
         report = execution.run(stop_tick, algorithm, realtime=loaded.realtime,
-                               progress=progress_bar() if progress else None)
+                               progress=(progress if callable(progress)
+                                         else progress_bar() if progress else None))
     except SimulationError as error:
         target = out if out is not None else Path(tempfile.mkdtemp(prefix="rss6-failed-"))
         target.mkdir(parents=True, exist_ok=True)

@@ -28,6 +28,11 @@ Keys (every path relative to the scenario file; times in s)::
     [compare]                             # regression tolerances against the reference
     default_abs = 1e-6
     signals = { "plant.pose[1]" = 1e-5 }
+    [expect]                              # the run's health (cosim.verdict), all optional
+    modes = ["TRACKING", "COLLISION_STOP", "RECOVERING", "TRACKING"]  # default ["TRACKING"]
+    end_modes = ["TRACKING"]              # default: any but COMPLIANT and FAULT
+    bus_fault_windows_s = [[1.0, 1.5]]    # bus_ok may be false here (default: nowhere)
+    max_bus_errors = 0                    # bus error_count over the run (default 0)
 
 `apply_overrides` applies ``--set`` (``component.parameter=value``, or ``scenario.stop_time_s``
 and the other top-level keys) and ``--swap`` (``role=path.fmu``).
@@ -40,15 +45,35 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
 
+from cosim.contracts import MODE_NAMES
 from cosim.errors import ScenarioError
 from cosim.execution import ALGORITHMS
 from cosim.signals import make_signal
 
 _TOP_KEYS = {"description", "system", "stop_time_s", "algorithm", "order", "realtime",
-             "components", "parameters", "signals", "record", "figures", "compare"}
+             "components", "parameters", "signals", "record", "figures", "compare",
+             "expect"}
 _COMPONENT_KEYS = {"source", "step_s"}
 _RECORD_KEYS = {"interval_s", "signals"}
 _COMPARE_KEYS = {"default_abs", "default_rel", "signals"}
+_EXPECT_KEYS = {"modes", "end_modes", "bus_fault_windows_s", "max_bus_errors"}
+
+
+@dataclass
+class Expectations:
+    """What a healthy run of the scenario looks like (``[expect]``; cosim.verdict checks it).
+
+    modes : the controller's modes in the order the run should show them, repeats merged
+    end_modes : the modes the run may end in
+    bus_fault_windows_s : (start, end) intervals in which ``bus_ok`` may be false, s
+    max_bus_errors : the bus's ``error_count`` allowed at the end of the run
+    """
+
+    modes: list[str] = field(default_factory=lambda: ["TRACKING"])
+    end_modes: list[str] = field(
+        default_factory=lambda: [m for m in MODE_NAMES if m not in ("COMPLIANT", "FAULT")])
+    bus_fault_windows_s: list[tuple[float, float]] = field(default_factory=list)
+    max_bus_errors: int = 0
 
 
 @dataclass
@@ -70,6 +95,8 @@ class Scenario:
     record: list[str] = field(default_factory=list)
     figures: dict = field(default_factory=dict)
     compare: dict = field(default_factory=dict)
+    expect: Expectations = field(default_factory=Expectations)
+    declared_stop_time_s: float | None = None  # the file's stop time (before --set)
 
 
 def _fail(path: Path, key: str, message: str) -> ScenarioError:
@@ -179,7 +206,37 @@ def scenario_from_dict(data: Mapping, path: Path) -> Scenario:
 
     return Scenario(path.stem, path, description, system, stop, algorithm, order, realtime,
                     components, parameters, signals, interval, list(recorded), dict(figures),
-                    dict(compare))
+                    dict(compare), _expectations(path, data.get("expect", {})), stop)
+
+
+def _expectations(path: Path, table) -> Expectations:
+    """The ``[expect]`` table, checked (`Expectations` for the keys)."""
+    table = _expect(path, "expect", table, dict, "a table")
+    bad = sorted(set(table) - _EXPECT_KEYS)
+    if bad:
+        raise _fail(path, f"expect.{bad[0]}", f"unknown key (known: {', '.join(sorted(_EXPECT_KEYS))})")
+    expect = Expectations()
+    for key in ("modes", "end_modes"):
+        if key in table:
+            modes = table[key]
+            if not (isinstance(modes, list) and modes and all(m in MODE_NAMES for m in modes)):
+                raise _fail(path, f"expect.{key}", f"must be a non-empty list of modes out of "
+                            f"{', '.join(MODE_NAMES)}, got {modes!r}")
+            setattr(expect, key, list(modes))
+    windows = table.get("bus_fault_windows_s", [])
+    if not (isinstance(windows, list) and all(
+            isinstance(w, list) and len(w) == 2
+            and all(isinstance(t, (int, float)) and not isinstance(t, bool) for t in w)
+            and 0.0 <= w[0] <= w[1] < float("inf") for w in windows)):
+        raise _fail(path, "expect.bus_fault_windows_s", "must be a list of [start_s, end_s] "
+                    f"pairs with 0 <= start_s <= end_s, got {windows!r}")
+    expect.bus_fault_windows_s = [(float(a), float(b)) for a, b in windows]
+    errors = _expect(path, "expect.max_bus_errors", table.get("max_bus_errors", 0), int,
+                     "a whole number")
+    if errors < 0:
+        raise _fail(path, "expect.max_bus_errors", f"must be >= 0, got {errors}")
+    expect.max_bus_errors = errors
+    return expect
 
 
 def apply_overrides(scenario: Scenario, sets: Mapping[str, str] | None = None,

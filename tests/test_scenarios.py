@@ -49,6 +49,13 @@ def test_scenario_matches_its_reference(name, tmp_path):
     for figure in PASS_FIGURES[kind] + ("passed",):
         assert figure in summary
     assert json.loads((tmp_path / "summary.json").read_text())["passed"] == summary["passed"]
+    # the shortened run is healthy: its mode sequence is the start of the expected one; a
+    # compliance run cut while the force acts ends COMPLIANT, which fails as it should
+    unhealthy = {c["name"]: c for c in summary["checks"] if c["kind"] == "health"
+                 and not c["passed"]}
+    if kind == "comply":
+        assert unhealthy.pop("end_mode")["value"] == "COMPLIANT" and not summary["passed"]
+    assert unhealthy == {}
     assert (tmp_path / PLOTS[kind]).stat().st_size > 0
     differences = compare(read_results(tmp_path / "results.npy"),
                           read_results(REFERENCE_DIR / f"{name}.csv"), scenario.compare)
