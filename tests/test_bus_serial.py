@@ -7,7 +7,8 @@ from fmpy.fmi1 import FMICallException
 
 from cosim.bus_fmu import BusDriver
 from models.params import load_robot
-from rss6.servo_emulator import EmulatorPort, Mx64, ServoEmulator
+from rss6.servo_emulator import FirstOrderServo, ServoEmulator
+from rss6.servo_port import ServoPort
 
 ROBOT = load_robot()
 DIRECTION = ROBOT["servo.direction"]
@@ -42,7 +43,7 @@ def test_end_to_end_over_a_pty(read_mode):
         servo.position_ticks = 1500.0 + 100 * k
         servo.write(30, bytes([(1500 + 100 * k) & 0xFF, (1500 + 100 * k) >> 8]))
         servo.advance(0.0)
-    with EmulatorPort(emulator) as port, BusDriver(_serial(port, read_mode=read_mode)) as bus:
+    with ServoPort(emulator) as port, BusDriver(_serial(port, read_mode=read_mode)) as bus:
         # Start-up read: the emulator's positions, and the goals hold them.
         for k in range(6):
             expected = DIRECTION[k] * (1500 + 100 * k - ZERO[k]) * 2 * math.pi / 4096
@@ -72,7 +73,8 @@ def test_end_to_end_over_a_pty(read_mode):
         assert 0.0 < bus.get("cycle_time") < 0.5
         # A servo's alarm (overload, bit 5) arrives in its status packets' error byte.
         assert bus.get_array("servo_error") == [0] * 6
-        emulator.servo(2).alarm_bits = 1 << 5
+        emulator.servo(2).overload_condition = True
+        emulator.servo(2).write(18, b"\x00")    # no shutdown: keep the torque on
         assert _step_until(bus, lambda b: b.get("servo_error[2]") == 32)
         assert bus.get_array("servo_error") == [0, 32, 0, 0, 0, 0]
         assert bus.get("error_count") == 0       # an alarm is not a communication error
@@ -81,7 +83,7 @@ def test_end_to_end_over_a_pty(read_mode):
 def test_missing_servo_is_counted_drops_bus_ok_and_recovers():
     emulator = ServoEmulator([1, 2, 3, 4, 5], time_constant_s=0.01)   # servo 6 absent
     timeout_s = 0.2
-    with EmulatorPort(emulator) as port, \
+    with ServoPort(emulator) as port, \
             BusDriver(_serial(port, failure_limit=2, serial_timeout=timeout_s)) as bus:
         assert bus.get("error_count") == 2            # start-up read: both groups of servo 6
         assert bus.get("bus_ok")                      # one failure < limit
@@ -96,7 +98,7 @@ def test_missing_servo_is_counted_drops_bus_ok_and_recovers():
         # The other servos still answer and get their goals.
         assert _goal_register(emulator.servo(1)) == round(ZERO[0] + DIRECTION[0] * 0.1 * 4096 / (2 * math.pi))
         # Servo 6 comes back: one good cycle resets its failure count and bus_ok recovers.
-        emulator.servos.append(Mx64(6, time_constant_s=0.01))
+        emulator.servos.append(FirstOrderServo(6, time_constant_s=0.01))
         assert _step_until(bus, lambda b: b.get("bus_ok"))
 
 
@@ -106,7 +108,7 @@ def test_bad_device_and_baud_rate_are_named():
         BusDriver({"serial_mode": True, "serial_device": "/dev/does-not-exist"}, log=log)
     assert any("serial_device" in message and "does-not-exist" in message for _, message in log)
     emulator = ServoEmulator()
-    with EmulatorPort(emulator) as port:
+    with ServoPort(emulator) as port:
         log = []
         with pytest.raises(FMICallException):
             BusDriver(_serial(port, baud_rate=250_000), log=log)
@@ -115,7 +117,7 @@ def test_bad_device_and_baud_rate_are_named():
 
 def test_vanished_device_is_an_error_count_not_a_crash():
     emulator = ServoEmulator()
-    port = EmulatorPort(emulator).start()
+    port = ServoPort(emulator).start()
     with BusDriver(_serial(port)) as bus:
         bus.step(PERIOD_S)
         port.stop()                                  # the other end goes away

@@ -1,5 +1,6 @@
-"""`rss6 servo-emulator` answers the official dynamixel-sdk client byte for byte:
-ping, read, write, sync write and bulk read over a pseudo-terminal."""
+"""`rss6 servo-emulator` answers the official dynamixel-sdk client byte for byte over a
+pseudo-terminal: ping, read, write, sync write, bulk read, reg write + action, status return
+level; a fragment on the wire costs nothing but itself."""
 import math
 import subprocess
 import sys
@@ -10,7 +11,9 @@ import pytest
 from dynamixel_sdk import (COMM_NOT_AVAILABLE, COMM_RX_TIMEOUT, COMM_SUCCESS, GroupBulkRead,
                            GroupSyncRead, GroupSyncWrite, PacketHandler, PortHandler)
 
-from rss6.servo_emulator import EmulatorError, EmulatorPort, ServoEmulator, status_packet
+from models.mx64_firmware import INTER_BYTE_TIMEOUT_S, instruction_packet, status_packet
+from rss6.servo_emulator import EmulatorError, ServoEmulator
+from rss6.servo_port import PortError, ServoPort
 
 IDS = [1, 2, 3, 4, 5, 6]
 
@@ -26,7 +29,7 @@ def sdk(monkeypatch):
     sys.setswitchinterval(0.0002)
     emulator = ServoEmulator(IDS, time_constant_s=0.02)
     try:
-        with EmulatorPort(emulator) as served:
+        with ServoPort(emulator) as served:
             port = PortHandler(served.path)
             assert port.openPort()
             try:
@@ -55,12 +58,54 @@ def test_read_and_write(sdk):
     assert packets.read2ByteTxRx(port, 3, 30)[0] == 3000
     assert emulator.servo(3).table[30] | emulator.servo(3).table[31] << 8 == 3000
     # An alarm (overheating, bit 2) is reported in every status packet while it lasts.
-    emulator.servo(3).alarm_bits = 1 << 2
+    emulator.servo(3).temperature_C = 90
     assert packets.read2ByteTxRx(port, 3, 36)[1:] == (COMM_SUCCESS, 1 << 2)
-    emulator.servo(3).alarm_bits = 0
+    emulator.servo(3).temperature_C = 30
     # A read past the control table is answered with the range error bit.
     _, result, error = packets.read1ByteTxRx(port, 3, 80)
     assert result == COMM_SUCCESS and error & (1 << 3)
+    # The model number is read-only: refused with the range error, unchanged.
+    assert packets.write2ByteTxRx(port, 3, 0, 1234) == (COMM_SUCCESS, 1 << 3)
+    assert packets.read2ByteTxRx(port, 3, 0)[0] == 310
+
+
+def test_reg_write_then_action(sdk):
+    port, packets, emulator = sdk
+    for servo_id in (2, 5):
+        assert packets.regWriteTxRx(port, servo_id, 30, 2, [0x00, 0x0C]) == (COMM_SUCCESS, 0)
+    assert packets.read2ByteTxRx(port, 2, 30)[0] == 2048          # not yet
+    assert packets.action(port, 254) == COMM_SUCCESS             # broadcast: no reply
+    assert [packets.read2ByteTxRx(port, i, 30)[0] for i in (2, 5)] == [3072, 3072]
+    # A unicast ACTION with nothing registered gets the instruction error.
+    _, result, error = packets.txRxPacket(port, [0, 0, 2, 2, 0x05, 0])
+    assert (result, error) == (COMM_SUCCESS, 1 << 6)
+
+
+def test_status_return_level(sdk):
+    port, packets, _ = sdk
+    assert packets.write1ByteTxOnly(port, 4, 16, 1) == COMM_SUCCESS
+    assert packets.read2ByteTxRx(port, 4, 36)[1:] == (COMM_SUCCESS, 0)      # reads answered
+    assert packets.write2ByteTxRx(port, 4, 30, 2100)[0] == COMM_RX_TIMEOUT  # writes not
+    assert packets.read2ByteTxRx(port, 4, 30)[0] == 2100                   # but carried out
+    assert packets.write1ByteTxOnly(port, 4, 16, 0) == COMM_SUCCESS
+    assert packets.read2ByteTxRx(port, 4, 36)[1] == COMM_RX_TIMEOUT
+    # PING is always answered (the SDK's ping() also reads the model number, so send it bare)
+    assert packets.txRxPacket(port, [0, 0, 4, 2, 0x01, 0])[1:] == (COMM_SUCCESS, 0)
+    assert packets.write1ByteTxRx(port, 4, 16, 2) == (COMM_SUCCESS, 0)
+
+
+def test_a_fragment_then_valid_packets_over_the_pty(sdk):
+    """No deafness, no stale replay, no buffered write carried out."""
+    port, packets, emulator = sdk
+    write = instruction_packet(1, 0x03, bytes([30, 0xFF, 0x0F]))
+    port.writePort(write[:5])
+    time.sleep(3 * INTER_BYTE_TIMEOUT_S)
+    for _ in range(25):
+        assert packets.ping(port, 2)[1:] == (COMM_SUCCESS, 0)
+    assert packets.read2ByteTxRx(port, 1, 30)[:2] == (2048, COMM_SUCCESS)
+    port.clearPort()
+    time.sleep(0.05)
+    assert port.readPort(64) == b""                                          # nothing stale
 
 
 def test_sync_write_moves_servos_with_first_order_response(sdk):
@@ -86,7 +131,7 @@ def test_bulk_read_of_position_speed_load_and_current(sdk):
     port, packets, emulator = sdk
     for servo in emulator.servos:
         servo.position_ticks = 1000.0 + servo.id
-        servo.write(30, bytes([(1000 + servo.id) & 0xFF, (1000 + servo.id) >> 8]))
+        assert servo.write(30, bytes([(1000 + servo.id) & 0xFF, (1000 + servo.id) >> 8])) == 0
     group = GroupBulkRead(port, packets)
     for servo_id in IDS:
         assert group.addParam(servo_id, 36, 6)
@@ -111,16 +156,6 @@ def test_sync_read_is_not_part_of_protocol_1(sdk):
     assert group.txRxPacket() == COMM_NOT_AVAILABLE
 
 
-def test_garbage_and_bad_checksums_are_skipped():
-    emulator = ServoEmulator(IDS)
-    ping = bytes([0xFF, 0xFF, 2, 2, 1, (~(2 + 2 + 1)) & 0xFF])
-    bad = bytearray(ping)
-    bad[-1] ^= 1
-    reply = emulator.receive(b"\x00\xff\x17" + bytes(bad) + ping)
-    assert reply == status_packet(2, 0)
-    assert emulator.bad_checksums == 1
-
-
 def test_command_prints_its_pty_and_serves_the_sdk():
     process = subprocess.Popen([sys.executable, "-m", "rss6.cli", "servo-emulator",
                                 "--duration", "20"], stdout=subprocess.PIPE, text=True)
@@ -140,3 +175,38 @@ def test_command_prints_its_pty_and_serves_the_sdk():
 def test_bad_ids_are_refused():
     with pytest.raises(EmulatorError, match="distinct"):
         ServoEmulator([1, 1, 2])
+
+
+@pytest.mark.parametrize("value", ["0", "-0.1"])
+def test_a_time_constant_that_is_not_positive_is_refused_in_one_line(value):
+    result = subprocess.run([sys.executable, "-m", "rss6.cli", "servo-emulator",
+                             "--time-constant", value], capture_output=True, text=True, timeout=30)
+    assert result.returncode == 2
+    assert result.stdout.strip().splitlines() == [
+        f"servo-emulator: time constant must be positive, got {float(value)} s"]
+
+
+def test_an_existing_file_as_link_is_refused_and_kept(tmp_path):
+    taken = tmp_path / "taken"
+    taken.write_text("keep me")
+    result = subprocess.run([sys.executable, "-m", "rss6.cli", "servo-emulator",
+                             "--link", str(taken)], capture_output=True, text=True, timeout=30)
+    assert result.returncode == 2
+    assert result.stdout.strip().splitlines() == [
+        f"servo-emulator: --link {taken}: a file is already there (remove it or choose another path)"]
+    assert taken.read_text() == "keep me"
+    with pytest.raises(PortError, match="does not exist"):
+        ServoPort(ServoEmulator(), link=str(tmp_path / "no" / "link"))
+
+
+def test_the_link_is_made_and_removed_on_sigterm(tmp_path):
+    link = tmp_path / "dxl"
+    process = subprocess.Popen([sys.executable, "-m", "rss6.cli", "servo-emulator",
+                                "--link", str(link)], stdout=subprocess.PIPE, text=True)
+    try:
+        path = process.stdout.readline().strip()
+        assert link.is_symlink() and str(link.resolve()) == path
+    finally:
+        process.terminate()
+        assert process.wait(timeout=10) == 0
+    assert not link.exists() and not link.is_symlink()
