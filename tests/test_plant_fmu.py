@@ -117,12 +117,13 @@ def test_bad_input_is_logged_and_refused(tmp_path, name, value, fragment):
     instance.fmu.doStep(0.0, 1e-3)
     setter = instance.fmu.setReal if isinstance(value, float) else instance.fmu.setInteger
     setter([instance.refs[name]], [value])
-    with pytest.raises(FMICallException, match="discard"):
+    with pytest.raises(FMICallException, match="error"):
         instance.fmu.doStep(1e-3, 1e-3)
     assert any(fragment in text for text in instance.errors()), instance.messages
-    with pytest.raises(FMICallException, match="discard"):      # the instance stays refused
+    with pytest.raises(FMICallException, match="error"):        # the instance stays refused
         instance.fmu.doStep(1e-3, 1e-3)
-    instance.close()
+    assert "not allowed in state" in instance.errors()[-1]
+    instance.fmu.freeInstance()
 
 
 @pytest.mark.parametrize("strings, fragment", [
@@ -132,11 +133,10 @@ def test_bad_input_is_logged_and_refused(tmp_path, name, value, fragment):
     ({"robot_overrides": "{not json"}, "robot_overrides: not valid JSON"),
 ])
 def test_bad_parameters_are_logged_and_refused(tmp_path, strings, fragment):
-    instance = Instance(tmp_path, strings=strings)
-    assert any(fragment in text for text in instance.errors()), instance.messages
-    with pytest.raises(FMICallException, match="discard"):
-        instance.fmu.doStep(0.0, 1e-3)
-    instance.close()
+    with pytest.raises(FMICallException, match="fmi2ExitInitializationMode failed"):
+        Instance(tmp_path, strings=strings)
+    errors = [text for status, text in _MESSAGE_SINK[0] if status >= 3]
+    assert any(fragment in text for text in errors), errors
 
 
 def test_overrides_reach_the_true_robot(tmp_path):

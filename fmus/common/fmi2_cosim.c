@@ -104,7 +104,7 @@ void fmu_log(const FmuEnv *env, fmi2Status status, const char *category, const c
     if (status == fmi2OK && !env->logging_on) {
         return;
     }
-    char message[512];
+    char message[4096]; /* room for a Python traceback */
     va_list args;
     va_start(args, format);
     vsnprintf(message, sizeof message, format, args);
@@ -361,6 +361,8 @@ static const char *access_problem(FmuAccess access)
         return "variable may not be set in this state";
     case FMU_ACCESS_BAD_VALUE:
         return "value out of range, not finite or too long";
+    case FMU_ACCESS_MODEL_FAILED:
+        return "the model could not compute it (see the previous message)";
     default:
         return "ok";
     }

@@ -31,7 +31,8 @@ typedef enum {
     FMU_ACCESS_OK,
     FMU_ACCESS_UNKNOWN_VR,   /* no variable of this type has this value reference */
     FMU_ACCESS_NOT_SETTABLE, /* the variable exists but may not be set in this phase */
-    FMU_ACCESS_BAD_VALUE     /* the value is out of range, not finite or too long */
+    FMU_ACCESS_BAD_VALUE,    /* the value is out of range, not finite or too long */
+    FMU_ACCESS_MODEL_FAILED  /* the model could not compute the value (it logged why) */
 } FmuAccess;
 
 /* Opaque: instance name, logger callback and resource location of one instance. */
