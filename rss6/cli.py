@@ -19,6 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "compare": ("cosim.cmd_compare", "compare a result with a reference, per-signal tolerances"),
     "scenarios": ("cosim.cmd_scenarios", "list the committed scenarios, one line each"),
     "analyse": ("cosim.analysis.cli", "stability of the servo and impedance loops: report.md, analysis.json, PNG figures"),
+    "hosts": ("rss6.fmu_hosts", "run every FMU in fmus/build/ in fmusim, FMUComplianceChecker and fmpy at 1 and 2 ms: a pass/fail table (--out FILE writes it)"),
     "servo-emulator": ("rss6.servo_emulator", "emulate six MX-64 servos (Protocol 1.0) on a pseudo-terminal; prints its path"),
 }
 
