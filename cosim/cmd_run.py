@@ -27,6 +27,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="replace a component's FMU (checked against its role's contract)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="set component.parameter (or scenario.stop_time_s)")
+    parser.add_argument("--hardware", metavar="PATH",
+                        help="the bus in serial mode on PATH with the plant behind it: real "
+                             "servos (no loads applied), or, if nothing is at PATH, a lock-step "
+                             "`rss6 virtual-robot` the run starts there with the scenario's loads")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--check", action="store_true",
                         help="exit with status 2 when the scenario's pass figures fail")
@@ -44,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     swaps = {k: Path(v) for k, v in _pairs(args.swap, "--swap").items()}
     try:
         summary = run_scenario(path, out, _pairs(args.set, "--set"), swaps,
-                               progress=not args.no_progress)
+                               progress=not args.no_progress, hardware=args.hardware)
     except CosimError as error:
         print(f"rss6 run: {error}", file=sys.stderr)
         return 1

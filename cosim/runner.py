@@ -12,7 +12,7 @@ import tempfile
 import time as wallclock
 from fractions import Fraction
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Callable, Mapping, Sequence
 
 from cosim.contracts import CONTRACTS, check_contract
 from cosim.errors import ContractError, ScenarioError, SimulationError
@@ -111,10 +111,12 @@ def recorded_signals(scenario: Scenario, slaves: Mapping[str, FmuSlave]) -> list
 
 
 def build_execution(scenario: Scenario, system: SystemStructure,
-                    slaves: Mapping[str, FmuSlave]) -> tuple[Execution, int, FixedStepAlgorithm]:
+                    slaves: Mapping[str, FmuSlave], outside_steps_s: Mapping[str, float] = {}
+                    ) -> tuple[Execution, int, FixedStepAlgorithm]:
     """Wire `slaves` per `system` and `scenario` into an execution; return it, the stop tick
-    and the algorithm."""
-    steps = component_steps(scenario, system)
+    and the algorithm. `outside_steps_s`: steps of components outside the master (the plant
+    behind ``--hardware``) that the base step divides too, so the record keeps its times."""
+    steps = {**component_steps(scenario, system), **outside_steps_s}
     base_s, multiples = base_step(steps)
     stop_tick = round(scenario.stop_time_s / base_s)
     if abs(stop_tick * base_s - scenario.stop_time_s) > 1e-9:
@@ -169,8 +171,10 @@ def _write_results(results, out_dir: Path) -> Path:
     return write_csv(results, out_dir / "results.csv")
 
 
-def summarize(scenario: Scenario, report: RunReport, steps_s: Mapping[str, float]) -> dict:
-    """The run's summary: scenario, timing figures and the scenario's pass figures."""
+def summarize(scenario: Scenario, report: RunReport, steps_s: Mapping[str, float],
+              extra_checks: Sequence[dict] = ()) -> dict:
+    """The run's summary: scenario, timing figures and the scenario's pass figures;
+    `extra_checks` (e.g. the hardware path's) join the verdict."""
     from cosim.figures import compute_figures
 
     in_steps = sum(report.step_wall_time_s.values())
@@ -197,6 +201,7 @@ def summarize(scenario: Scenario, report: RunReport, steps_s: Mapping[str, float
     figures = compute_figures(scenario.figures, report.results)
     checks = figures.pop("checks", []) + health_checks(report.results, scenario.expect,
                                                        shortened=_shortened(scenario))
+    checks += list(extra_checks)
     summary.update(figures)
     summary["checks"] = checks
     summary["failed_checks"] = [c["name"] for c in checks if not c["passed"]]
@@ -211,7 +216,8 @@ def _shortened(scenario: Scenario) -> bool:
 
 def run_scenario(scenario: str | Path, out_dir: Path | None = None,
                  sets: Mapping[str, str] | None = None, swaps: Mapping[str, Path] | None = None,
-                 progress: bool | Callable[[int, int], None] = False) -> dict:
+                 progress: bool | Callable[[int, int], None] = False,
+                 hardware: str | None = None) -> dict:
     """Run the scenario file `scenario` and return its summary.
 
     Parameters
@@ -221,6 +227,8 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
     sets : ``component.parameter`` -> value (or ``scenario.stop_time_s`` -> value)
     swaps : role -> FMU path
     progress : draw a progress bar on stderr (True), or call ``progress(tick, stop_tick)``
+    hardware : a serial device or pty path: the bus in serial mode there, the plant behind
+        it (`cosim.hardware`: a lock-step virtual robot started on it if nothing is there)
 
     Raises
     ------
@@ -232,16 +240,26 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
         A component failed mid-run; results so far are written (``results_path``), to
         `out_dir` or, without one, to a fresh temporary folder.
     """
-    loaded = apply_overrides(load_scenario(scenario), sets, swaps)
-    system = read_ssd(loaded.system)
+    loaded = full = apply_overrides(load_scenario(scenario), sets, swaps)
+    system = full_system = read_ssd(loaded.system)
+    if hardware is not None:
+        from cosim import hardware as wire
+        lockstep = not wire.is_existing_device(hardware)
+        system = wire.wire_system(system)
+        loaded = wire.wire_scenario(full, hardware, lockstep)
     sources = component_sources(loaded, system)
     slaves = {name: FmuSlave(name, path) for name, path in sources.items()}
     problems = contract_problems(slaves, system)
     if problems:
         raise ContractError(f"scenario {loaded.name}: components refused before the first step",
                             problems)
-    execution, stop_tick, algorithm = build_execution(loaded, system, slaves)
+    outside = {} if hardware is None else {"plant": component_steps(full, full_system)["plant"]}
+    execution, stop_tick, algorithm = build_execution(loaded, system, slaves, outside)
     out = Path(out_dir) if out_dir is not None else None
+    end = None
+    if hardware is not None:
+        end = (wire.start_virtual_robot(full, hardware, out or Path(tempfile.mkdtemp(
+            prefix="rss6-wire-")), sets) if lockstep else wire.ServoEnd(hardware))
     try:
         report = execution.run(stop_tick, algorithm, realtime=loaded.realtime,
                                progress=(progress if callable(progress)
@@ -255,11 +273,19 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
             {"scenario": loaded.name, "error": str(failed), "component": error.component,
              "step": error.step, "time_s": error.time_s, "passed": False}, indent=2) + "\n")
         raise failed from error
-    summary = summarize(loaded, report, component_steps(loaded, system))
+    finally:
+        servo_end_report = wire.stop_servo_end(end) if end is not None else None
+    extra_checks = []
+    if end is not None:
+        report.results = wire.merge_truth(report.results, end, full.record)
+        extra_checks = wire.checks(end, servo_end_report)
+    summary = summarize(full, report, component_steps(loaded, system), extra_checks)
+    if end is not None:
+        summary["hardware"] = wire.describe(end, servo_end_report)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         _write_results(report.results, out)
         from cosim.plots import make_plots
-        summary["plots"] = [str(p) for p in make_plots(loaded.figures, report.results, out)]
+        summary["plots"] = [str(p) for p in make_plots(full.figures, report.results, out)]
         (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
     return summary

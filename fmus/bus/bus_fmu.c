@@ -369,6 +369,17 @@ static void load_sim_registers(BusFmu *bus)
     bus_sim_start_cycle(&bus->sim, position, speed, load, current);
 }
 
+/* Serial mode with serial_wire_time: what the bytes since (sent0, received0) take on the wire
+ * at baud_rate, plus return_delay per status packet and reply_timeout per missing one (the
+ * sim mode's rule), for a servo end whose clock is the wire (rss6 virtual-robot --lockstep). */
+static double serial_wire_time_s(const BusFmu *bus, long sent0, long received0, int replies,
+                                 int failed)
+{
+    long bytes = bus->port.bytes_sent - sent0 + bus->port.bytes_received - received0;
+    return (double)bytes * BUS_BITS_PER_BYTE / (double)bus->v.baud_rate[0]
+           + (replies - failed) * bus->v.return_delay[0] + failed * bus->v.reply_timeout[0];
+}
+
 /* One bus cycle: optionally write goals, then read. Fills the state delivery (and the goal
  * delivery if goals were written) with times relative to the cycle start. */
 static void run_cycle(BusFmu *bus, int write_goals, double start_s)
@@ -376,6 +387,8 @@ static void run_cycle(BusFmu *bus, int write_goals, double start_s)
     int ticks[BUS_N_SERVOS];
     int servo_ok[BUS_N_SERVOS];
     double wall_start_s = bus->serial ? serial_port_now_s() : 0.0;
+    long sent0 = bus->port.bytes_sent, received0 = bus->port.bytes_received;
+    int wire = bus->serial && bus->v.serial_wire_time[0];
     double goals_done_s = 0.0;
     if (!bus->serial) {
         load_sim_registers(bus);
@@ -385,10 +398,15 @@ static void run_cycle(BusFmu *bus, int write_goals, double start_s)
             ticks[i] = bus_goal_ticks(&bus->config, i, bus->v.goal_position[i]);
         }
         bus_write_goals(&bus->config, &bus->host, &bus->link, ticks);
-        goals_done_s = bus->serial ? serial_port_now_s() - wall_start_s : bus->sim.goals_received_s;
+        goals_done_s = !bus->serial ? bus->sim.goals_received_s
+                       : wire       ? serial_wire_time_s(bus, sent0, received0, 0, 0)
+                                    : serial_port_now_s() - wall_start_s;
     }
-    bus_read_state(&bus->config, &bus->host, &bus->link, servo_ok);
-    double cycle_s = bus->serial ? serial_port_now_s() - wall_start_s : bus->sim.wire_time_s;
+    int failed = bus_read_state(&bus->config, &bus->host, &bus->link, servo_ok);
+    double cycle_s = !bus->serial ? bus->sim.wire_time_s
+                     : wire       ? serial_wire_time_s(bus, sent0, received0,
+                                                       BUS_N_GROUPS * BUS_N_SERVOS, failed)
+                                  : serial_port_now_s() - wall_start_s;
     if (write_goals) {
         bus->goals.pending = 1;
         bus->goals.due_s = start_s + goals_done_s;

@@ -144,6 +144,10 @@ def variables(robot) -> list[Variable]:
                  start=""),
         Variable("serial_timeout", "Real", "parameter", "s",
                  "Serial mode: longest wait for the next reply bytes", start=0.05),
+        Variable("serial_wire_time", "Boolean", "parameter", "1",
+                 "Serial mode: cycle_time is the wire time of the cycle's bytes (as in sim "
+                 "mode) instead of the wall clock, for a lock-step servo end",
+                 start=False),
     ]
 
 

@@ -35,6 +35,7 @@ int serial_port_open(SerialPort *port, const char *device, long baud_bps, double
     port->fd = -1;
     port->timeout_s = timeout_s;
     port->baud_bps = baud_bps;
+    port->bytes_sent = port->bytes_received = 0;
     speed_t code = 0;
     int known = 0;
     for (size_t k = 0; k < sizeof BAUD_RATES / sizeof BAUD_RATES[0]; ++k) {
@@ -96,6 +97,7 @@ static int port_send(void *context, const uint8_t *bytes, size_t n)
         ssize_t k = write(port->fd, bytes + written, n - written);
         if (k > 0) {
             written += (size_t)k;
+            port->bytes_sent += k;
             continue;
         }
         if (k < 0 && errno != EAGAIN && errno != EINTR) {
@@ -118,6 +120,7 @@ static size_t port_receive(void *context, uint8_t *out, size_t capacity)
     for (;;) {
         ssize_t k = read(port->fd, out, capacity);
         if (k > 0) {
+            port->bytes_received += k;
             return (size_t)k;
         }
         if (k < 0 && errno != EAGAIN && errno != EINTR) {

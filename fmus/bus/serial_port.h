@@ -13,6 +13,8 @@ typedef struct {
     int fd;               /* -1 when closed */
     double timeout_s;     /* longest wait for the next bytes in receive */
     long baud_bps;
+    long bytes_sent;      /* since open: the wire time of a lock-step servo end */
+    long bytes_received;
 } SerialPort;
 
 /* Open `device` raw at `baud_bps` (a rate termios knows: 9600 .. 4000000). Returns 0, or -1
