@@ -11,9 +11,11 @@ BUILD := build
 FMU_BUILD := fmus/build
 OUT ?= out
 
-# Each component adds its artefacts to BUILD_TARGETS in its own build.mk.
+# Each component adds its artefacts to BUILD_TARGETS in its own build.mk; the benchmarks'
+# last, since they link the components' sources with the components' flags.
 BUILD_TARGETS :=
-include $(sort $(wildcard controller/build.mk cosim/build.mk fmus/*/build.mk))
+include $(sort $(wildcard controller/build.mk cosim/master/build.mk fmus/*/build.mk))
+include cosim/bench/build.mk
 
 .PHONY: setup run test clean
 .DEFAULT_GOAL := run

@@ -1,5 +1,5 @@
 # Controller core: portable C99 + libm, built into one shared library (loaded by
-# controller/core.py through ctypes) and a native benchmark binary.
+# controller/core.py through ctypes); its native benchmark is built by cosim/bench/build.mk.
 # FMU builds compile the same sources in: $(CONTROLLER_CORE_SRC) with -I$(CONTROLLER_INCLUDE)
 # and $(CONTROLLER_OPTIMISATION).
 CONTROLLER_INCLUDE := controller/include
@@ -11,14 +11,9 @@ CONTROLLER_OPTIMISATION := -O3 -fno-math-errno
 CONTROLLER_CORE_SRC := $(sort $(wildcard controller/src/*.c))
 CONTROLLER_HEADERS := $(wildcard $(CONTROLLER_INCLUDE)/rss6/*.h)
 CONTROLLER_LIB := $(BUILD)/lib/librss6ctl.so
-CONTROLLER_BENCH := $(BUILD)/bin/rss6_bench_core
 
 $(CONTROLLER_LIB): $(CONTROLLER_CORE_SRC) $(CONTROLLER_HEADERS) controller/build.mk
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_C99) $(CONTROLLER_OPTIMISATION) -I$(CONTROLLER_INCLUDE) -shared -o $@ $(CONTROLLER_CORE_SRC) -lm
 
-$(CONTROLLER_BENCH): controller/bench_core.c $(CONTROLLER_CORE_SRC) $(CONTROLLER_HEADERS) controller/build.mk
-	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS_C99) $(CONTROLLER_OPTIMISATION) -I$(CONTROLLER_INCLUDE) -o $@ controller/bench_core.c $(CONTROLLER_CORE_SRC) -lm
-
-BUILD_TARGETS += $(CONTROLLER_LIB) $(CONTROLLER_BENCH)
+BUILD_TARGETS += $(CONTROLLER_LIB)

@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import ScenarioError
-from cosim.scenario import Scenario
-from cosim.ssd import SystemStructure
+from cosim.master.errors import ScenarioError
+from cosim.master.scenario import Scenario
+from cosim.master.ssd import SystemStructure
 
 SERIAL_TIMEOUT_S = 0.5      # lock-step: the virtual robot runs its plant inside the cycle
 START_TIMEOUT_S = 60.0
@@ -160,7 +160,7 @@ def is_existing_device(path: str) -> bool:
 
 def checks(end: ServoEnd, robot_report: dict) -> list[dict]:
     """``virtual_robot``: the virtual robot this run started served until the end."""
-    from cosim.figures import check
+    from cosim.master.figures import check
 
     if not end.started_here:
         return []

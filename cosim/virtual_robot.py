@@ -30,8 +30,8 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from cosim.contracts import check_contract
-from cosim.slave import FmuSlave
+from cosim.master.contracts import check_contract
+from cosim.master.slave import FmuSlave
 from models.mx64_firmware import BROADCAST_ID, SYNC_WRITE, Mx64, ServoBus, baud_rate_bps
 
 N_SERVOS = 6
@@ -279,11 +279,11 @@ def make_servos(ids: Sequence[int], baud_bps: float, return_delay_s: float) -> S
 
 
 def plant_setup(scenario, sets: Mapping[str, str] | None = None) -> PlantSetup:
-    """The plant's part of a scenario (``cosim.scenario.Scenario`` or None): step, .ssd and
+    """The plant's part of a scenario (``cosim.master.scenario.Scenario`` or None): step, .ssd and
     scenario parameters, ``[[signals]]`` on plant inputs, recorded plant variables."""
-    from cosim.paths import DEFAULT_SYSTEM
-    from cosim.signals import make_signal
-    from cosim.ssd import read_ssd
+    from cosim.master.paths import DEFAULT_SYSTEM
+    from cosim.master.signals import make_signal
+    from cosim.master.ssd import read_ssd
 
     system = read_ssd(scenario.system if scenario is not None else DEFAULT_SYSTEM)
     spec = system.components["plant"]

@@ -12,12 +12,12 @@ from pathlib import Path
 
 # target -> (module, what it measures)
 BENCHES: dict[str, tuple[str, str]] = {
-    "core": ("controller.bench", "controller core force monitor: native C loop and Python binding rates"),
-    "bus": ("cosim.bench_bus", "Dynamixel codec encode+decode rate (native loop) and DynamixelBus.fmu doStep time"),
-    "controller": ("cosim.bench_controller", "CascadeController.fmu doStep through fmpy vs Trivial.fmu (ratio, target <= 2)"),
-    "sweep": ("cosim.bench_sweep", "sweep engine: 16-run study on 1 and 2 local Dask workers (speed-up, overhead)"),
-    "plant": ("cosim.bench_plant", "Rss6Plant.fmu 1 ms step vs one standalone Exudyn SolveDynamic (ratio <= 1.3, >= 2x real time)"),
-    "cosim": ("cosim.bench_cosim", "master: track_circle real-time factor, overhead outside doStep, vs fmpy's SSP run"),
+    "core": ("cosim.bench.core", "controller core force monitor: native C loop and Python binding rates"),
+    "bus": ("cosim.bench.bus", "Dynamixel codec encode+decode rate (native loop) and DynamixelBus.fmu doStep time"),
+    "controller": ("cosim.bench.controller", "CascadeController.fmu doStep through fmpy vs Trivial.fmu (ratio, target <= 2)"),
+    "sweep": ("cosim.bench.sweep", "sweep engine: 16-run study on 1 and 2 local Dask workers (speed-up, overhead)"),
+    "plant": ("cosim.bench.plant", "Rss6Plant.fmu 1 ms step vs one standalone Exudyn SolveDynamic (ratio <= 1.3, >= 2x real time)"),
+    "cosim": ("cosim.bench.master", "master: track_circle real-time factor, overhead outside doStep, vs fmpy's SSP run"),
 }
 
 

@@ -49,9 +49,9 @@ def _fail(message: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cosim.errors import CosimError
-    from cosim.paths import resolve_scenario
-    from cosim.scenario import load_scenario
+    from cosim.master.errors import CosimError
+    from cosim.master.paths import resolve_scenario
+    from cosim.master.scenario import load_scenario
     from cosim.virtual_robot import PlantError, PlantServos, VirtualRobot, make_servos, plant_setup
     from models.params import load_robot
     from rss6.servo_port import PortError, ServoPort, check_link, serve_until_signal

@@ -2,8 +2,8 @@
 import pytest
 
 from controller.core import ControllerCore
-from cosim.contracts import CONTRACTS
-from cosim.stubs import build_stub_fmu
+from cosim.master.contracts import CONTRACTS
+from cosim.master.stubs import build_stub_fmu
 from models.params import load_robot
 
 
@@ -21,6 +21,6 @@ def core(robot):
 
 @pytest.fixture(scope="session")
 def stubs(tmp_path_factory):
-    """One stub FMU per role that satisfies its contract (cosim.stubs), built once."""
+    """One stub FMU per role that satisfies its contract (cosim.master.stubs), built once."""
     folder = tmp_path_factory.mktemp("stubs")
     return {role: build_stub_fmu(role, folder) for role in CONTRACTS}

@@ -9,7 +9,7 @@ def quick():
 
 
 def test_bench_cosim_splits_the_wall_time_it_reports():
-    from cosim.bench_cosim import measure
+    from cosim.bench.master import measure
 
     figures = measure(quick())
     for key in ("realtime_factor", "master_overhead_fraction", "vs_fmpy_ssp_ratio"):
@@ -28,7 +28,7 @@ def test_bench_cosim_splits_the_wall_time_it_reports():
 
 
 def test_bench_controller_times_both_fmus_while_tracking():
-    from cosim.bench_controller import measure
+    from cosim.bench.controller import measure
 
     figures = measure(quick())
     assert figures["dostep_us"] > 0.0 and figures["trivial_dostep_us"] > 0.0

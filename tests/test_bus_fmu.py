@@ -8,7 +8,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from cosim.bus_fmu import BUS_FMU, BusDriver
+from cosim.master.bus_fmu import BUS_FMU, BusDriver
 from models.params import load_robot
 
 ROBOT = load_robot()
@@ -291,7 +291,7 @@ def test_bad_parameters_and_inputs_are_named():
 def test_bench_bus_reports_its_figures():
     import argparse
 
-    from cosim.bench_bus import measure
+    from cosim.bench.bus import measure
 
     figures = measure(argparse.Namespace(quick=True, json=None))
     for key in ("codec_packets_per_s", "dostep_us", "dostep_read_mode_us", "trivial_dostep_us"):

@@ -5,7 +5,7 @@ import time
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from cosim.bus_fmu import BusDriver
+from cosim.master.bus_fmu import BusDriver
 from models.params import load_robot
 from rss6.servo_emulator import FirstOrderServo, ServoEmulator
 from rss6.servo_port import ServoPort

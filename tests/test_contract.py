@@ -3,10 +3,10 @@ unit is refused before the first step, with every mismatch listed."""
 import pytest
 
 from cosim import ContractError, run_scenario
-from cosim.contracts import CONTRACTS, canonical_unit, check_contract
-from cosim.paths import DEFAULT_SYSTEM
-from cosim.slave import FmuSlave
-from cosim.stubs import build_stub_fmu
+from cosim.master.contracts import CONTRACTS, canonical_unit, check_contract
+from cosim.master.paths import DEFAULT_SYSTEM
+from cosim.master.slave import FmuSlave
+from cosim.master.stubs import build_stub_fmu
 
 
 @pytest.fixture()
@@ -53,8 +53,8 @@ def test_swapped_fmu_is_refused_before_the_first_step(stubs, scenario, tmp_path)
 
 
 def test_a_connected_variable_the_contract_does_not_cover_is_checked_too(stubs, tmp_path):
-    from cosim.runner import contract_problems
-    from cosim.ssd import read_ssd
+    from cosim.master.runner import contract_problems
+    from cosim.master.ssd import read_ssd
 
     system = read_ssd(DEFAULT_SYSTEM)
     system.connections[0] = type(system.connections[0])("controller.extra_out", "bus.goal_position[1]")

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from cosim.figures import compute_figures, id_check
+from cosim.master.figures import compute_figures, id_check
 
 INTERVAL_S = 0.001
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from cosim import hardware
-from cosim.paths import resolve_scenario
-from cosim.runner import run_scenario
+from cosim.master.paths import resolve_scenario
+from cosim.master.runner import run_scenario
 
 # (scenario, stop time: None = its own length) -- track_circle shortened from 10 s to 4 s
 # (1.5 s settling + 1.3 periods of the circle) to keep the suite's time reasonable.

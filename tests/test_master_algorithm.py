@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from cosim.errors import SimulationError
-from cosim.execution import Execution, FixedStepAlgorithm
-from cosim.slave import MockSlave
+from cosim.master.errors import SimulationError
+from cosim.master.execution import Execution, FixedStepAlgorithm
+from cosim.master.slave import MockSlave
 
 
 def clock_slave(name, calls=None):
@@ -183,6 +183,6 @@ def test_zero_initial_outputs_as_fmpy_ssp_does():
 def test_docstring_examples_run():
     import doctest
 
-    import cosim.execution
+    import cosim.master.execution
 
-    assert doctest.testmod(cosim.execution).failed == 0
+    assert doctest.testmod(cosim.master.execution).failed == 0

@@ -7,8 +7,8 @@ import sys
 
 import pytest
 
-from cosim.execution import Execution
-from cosim.slave import FmuSlave, MockSlave
+from cosim.master.execution import Execution
+from cosim.master.slave import FmuSlave, MockSlave
 from rss6.paths import FMU_BUILD_DIR
 
 BUS_FMU = FMU_BUILD_DIR / "DynamixelBus.fmu"
@@ -112,12 +112,12 @@ def test_end_unloads_a_c_fmus_library():
 
 def test_a_process_that_ran_the_plant_fmu_exits_without_touching_freed_memory(tmp_path):
     # pythonfmu 0.7.0 frees its interpreter state twice at process exit (a static
-    # destructor, then its library destructor); cosim.slave releases it first, at Python's
+    # destructor, then its library destructor); cosim.master.slave releases it first, at Python's
     # exit. Valgrind sees the exit itself: no access to freed memory from that destructor,
     # no invalid write or free anywhere (its only reports are glibc's own dlopen reads).
     script = tmp_path / "plant_once.py"
     script.write_text(
-        "from cosim.slave import FmuSlave\n"
+        "from cosim.master.slave import FmuSlave\n"
         "from rss6.paths import FMU_BUILD_DIR\n"
         "slave = FmuSlave('plant', FMU_BUILD_DIR / 'Rss6Plant.fmu')\n"
         "slave.setup(0.0, 1.0, {})\nslave.start()\nslave.do_step(0.0, 0.001)\nslave.end()\n")
@@ -144,7 +144,7 @@ def test_set_takes_booleans_from_truth_and_words():
 
 
 def test_a_type_call_refuses_bad_construction_and_use():
-    from cosim._fmi_calls import TypeCall
+    from cosim.master._fmi_calls import TypeCall
 
     with pytest.raises(RuntimeError, match="not initialised"):
         TypeCall.__new__(TypeCall).read([])

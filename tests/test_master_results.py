@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from cosim.errors import ScenarioError
-from cosim.results import compare, decimate, read_results, write_csv, write_npy
+from cosim.master.errors import ScenarioError
+from cosim.master.results import compare, decimate, read_results, write_csv, write_npy
 
 
 def sample(n=101, shift=0.0):

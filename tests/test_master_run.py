@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from cosim import ScenarioError, SimulationError, run_scenario
-from cosim.paths import DEFAULT_SYSTEM
-from cosim.results import compare, read_results
+from cosim.master.paths import DEFAULT_SYSTEM
+from cosim.master.results import compare, read_results
 from rss6.cli import main as rss6
 
 SCENARIO = f'''description = "stub loop"

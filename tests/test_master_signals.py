@@ -2,7 +2,7 @@
 import pytest
 from numpy.testing import assert_allclose
 
-from cosim.signals import make_signal
+from cosim.master.signals import make_signal
 
 
 def values(spec, times):

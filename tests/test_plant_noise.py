@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim.slave import FmuSlave
+from cosim.master.slave import FmuSlave
 from models import mx64
 from models.params import ParameterError, load_robot
 from models.plant import Rss6PlantSim

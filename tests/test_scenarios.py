@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from cosim import run_scenario
-from cosim.paths import REFERENCE_DIR, SCENARIO_DIR
-from cosim.results import compare, read_results
-from cosim.scenario import load_scenario
+from cosim.master.paths import REFERENCE_DIR, SCENARIO_DIR
+from cosim.master.results import compare, read_results
+from cosim.master.scenario import load_scenario
 
 # simulated seconds per scenario in the tests: each past its settle time and its event
 SHORTENED_S = {

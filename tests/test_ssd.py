@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from cosim.contracts import CONTRACTS
-from cosim.errors import ScenarioError
-from cosim.fmpy_ssp import simulate_like_fmpy, simulate_with_fmpy
-from cosim.paths import DEFAULT_SYSTEM
-from cosim.ssd import pack_ssp, read_ssd, validate_ssd
-from cosim.stubs import build_stub_fmu
+from cosim.master.contracts import CONTRACTS
+from cosim.master.errors import ScenarioError
+from cosim.master.fmpy_ssp import simulate_like_fmpy, simulate_with_fmpy
+from cosim.master.paths import DEFAULT_SYSTEM
+from cosim.master.ssd import pack_ssp, read_ssd, validate_ssd
+from cosim.master.stubs import build_stub_fmu
 
 
 @pytest.fixture(scope="module")
@@ -129,7 +129,7 @@ BINDING = """        <ssd:ParameterBindings>
 
 def test_parameter_bindings_are_applied_like_a_set(stubs, tmp_path):
     from cosim import run_scenario
-    from cosim.results import compare, read_results
+    from cosim.master.results import compare, read_results
 
     text = DEFAULT_SYSTEM.read_text()
     plant = text.index('<ssd:Component name="plant"')

@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 from cosim import run_scenario
-from cosim.contracts import MODE_NAMES
-from cosim.paths import SCENARIO_DIR
-from cosim.scenario import Expectations, load_scenario
-from cosim.verdict import describe_failed, health_checks, mode_sequence, verdict
+from cosim.master.contracts import MODE_NAMES
+from cosim.master.paths import SCENARIO_DIR
+from cosim.master.scenario import Expectations, load_scenario
+from cosim.master.verdict import describe_failed, health_checks, mode_sequence, verdict
 
 TRACK_CIRCLE = SCENARIO_DIR / "track_circle.toml"
 

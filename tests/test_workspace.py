@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from models.params import load_robot
-from rss6.workspace import check_cylinder, cylinder_samples
+from cosim.analysis.workspace import check_cylinder, cylinder_samples
 
 
 def test_samples_fill_the_cylinder_uniformly():

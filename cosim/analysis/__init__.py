@@ -4,7 +4,7 @@ Modules: :mod:`~cosim.analysis.margins` (pure functions on python-control system
 :mod:`~cosim.analysis.servo_loop` (MX-64T motor, gear and load under the discrete servo PID),
 :mod:`~cosim.analysis.impedance_loop` (M, D, K per task-space axis on the closed servo loop,
 sampled, with the bus delay), :mod:`~cosim.analysis.agreement` (predicted against simulated
-step responses), :mod:`~cosim.analysis.report` and :mod:`~cosim.analysis.cli` (``rss6
+step responses), :mod:`~cosim.analysis.report` and :mod:`~rss6.analyse` (``rss6
 analyse``). See docs/analysis.md.
 """
 

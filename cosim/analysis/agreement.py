@@ -147,8 +147,8 @@ def impedance_step_agreement(robot: RobotParams, out_dir: Path | None = None,
     thresholds and timers are not part of the linear model). Both responses start at the
     force step.
     """
-    from cosim.runner import run_scenario        # the master loads FMUs: only here
-    from cosim.scenario import load_scenario
+    from cosim.master.runner import run_scenario        # the master loads FMUs: only here
+    from cosim.master.scenario import load_scenario
 
     scenario = load_scenario(IMPEDANCE_SCENARIO)
     signal = next(s for s in scenario.signals if s["target"] == "plant.ext_force[1]")

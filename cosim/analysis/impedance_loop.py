@@ -60,7 +60,7 @@ from cosim.analysis.servo_loop import servo_closed_loop_with_rates
 
 def measured_bus_cycle_s(robot: RobotParams) -> float:
     """The bus cycle (goal write, reads) that DynamixelBus.fmu reports for ``[bus]``, s."""
-    from cosim.bus_fmu import BusDriver          # loads the FMU: only here
+    from cosim.master.bus_fmu import BusDriver          # loads the FMU: only here
 
     parameters = {"baud_rate": int(robot["bus.baud_rate_bps"]),
                   "return_delay": float(robot["bus.return_delay_s"]),

@@ -14,7 +14,7 @@ import numpy as np
 
 from controller.core import ControllerCore
 from models.params import RobotParams
-from rss6.workspace import cylinder_samples
+from cosim.analysis.workspace import cylinder_samples
 
 ACTUATED_ROWS = slice(6, 24, 3)     # crank angles in q (docs/conventions.md)
 

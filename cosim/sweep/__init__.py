@@ -2,7 +2,7 @@
 
 ``load_study`` reads a study TOML, ``design_runs`` expands it into runs, ``run_study``
 executes them (in process, or one Dask task per run) and writes the results table, and
-``draw_plots`` draws the study's plots. ``rss6 sweep`` is :mod:`cosim.sweep.cli`. See
+``draw_plots`` draws the study's plots. ``rss6 sweep`` is :mod:`rss6.sweep`. See
 ``docs/sweeps.md``.
 """
 from .design import Run, design_runs, run_sets

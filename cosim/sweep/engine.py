@@ -83,9 +83,9 @@ def scenario_fmus(scenario: Path) -> dict[str, Path]:
     cosim.ScenarioError
         If the scenario, its system or one of its FMUs cannot be read.
     """
-    from cosim.runner import component_sources
-    from cosim.scenario import load_scenario
-    from cosim.ssd import read_ssd
+    from cosim.master.runner import component_sources
+    from cosim.master.scenario import load_scenario
+    from cosim.master.ssd import read_ssd
 
     loaded = load_scenario(scenario)
     return component_sources(loaded, read_ssd(loaded.system))

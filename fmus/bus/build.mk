@@ -1,6 +1,7 @@
 # DynamixelBus.fmu (fmus/bus): the modelDescription.xml and the C variable header are
 # generated from models/robot.toml, so start values always match the parameter file.
-# Also: the codec as a shared library (ctypes tests) and the native codec benchmark.
+# Also: the codec as a shared library (ctypes tests); its native benchmark is built by
+# cosim/bench/build.mk.
 include fmus/common/fmu.mk
 
 BUS_GEN := $(FMU_BUILD)/DynamixelBus.gen
@@ -8,7 +9,6 @@ BUS_SOURCES := fmus/bus/dxl_protocol1.c fmus/bus/bus_model.c fmus/bus/bus_sim.c 
                fmus/bus/serial_port.c fmus/bus/bus_fmu.c
 BUS_HEADERS := $(wildcard fmus/bus/*.h)
 DXL_CODEC_LIB := $(BUILD)/lib/libdxl_protocol1.so
-DXL_BENCH := $(BUILD)/bin/dxl_bench_codec
 
 $(BUS_GEN)/bus_variables.h: fmus/bus/make_model_description.py \
                             fmus/common/fmi2_model_description.py models/robot.toml \
@@ -25,8 +25,4 @@ $(DXL_CODEC_LIB): fmus/bus/dxl_protocol1.c fmus/bus/dxl_protocol1.h
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS_C99) -shared -o $@ fmus/bus/dxl_protocol1.c
 
-$(DXL_BENCH): fmus/bus/tools/bench_codec.c fmus/bus/dxl_protocol1.c fmus/bus/dxl_protocol1.h
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS_C99) -Ifmus/bus -o $@ fmus/bus/tools/bench_codec.c fmus/bus/dxl_protocol1.c
-
-BUILD_TARGETS += $(DXL_CODEC_LIB) $(DXL_BENCH)
+BUILD_TARGETS += $(DXL_CODEC_LIB)

@@ -14,7 +14,7 @@ from typing import Mapping
 
 import numpy as np
 
-from cosim.errors import ScenarioError
+from cosim.master.errors import ScenarioError
 
 DEFAULT_ABS = 1e-6
 DEFAULT_REL = 1e-3

@@ -11,9 +11,9 @@ from cosim.analysis import report
 from cosim.analysis.agreement import impedance_step_agreement, servo_step_agreement
 from cosim.analysis.impedance_loop import axis_impedances, bus_delays
 from cosim.analysis.inertia import load_inertia_range
-from cosim.execution import ALGORITHMS
-from cosim.paths import DEFAULT_SYSTEM
-from cosim.ssd import read_ssd
+from cosim.master.execution import ALGORITHMS
+from cosim.master.paths import DEFAULT_SYSTEM
+from cosim.master.ssd import read_ssd
 from models.params import load_robot
 from rss6.paths import REPO_ROOT
 

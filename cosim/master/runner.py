@@ -14,15 +14,15 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-from cosim.contracts import CONTRACTS, check_contract
-from cosim.errors import ContractError, ScenarioError, SimulationError
-from cosim.execution import Execution, FixedStepAlgorithm, RunReport, split_name
-from cosim.results import write_csv, write_npy
-from cosim.scenario import Scenario, apply_overrides, load_scenario
-from cosim.signals import make_signal
-from cosim.slave import FmuSlave
-from cosim.ssd import SystemStructure, read_ssd
-from cosim.verdict import HEALTH_SIGNALS, health_checks, verdict
+from cosim.master.contracts import CONTRACTS, check_contract
+from cosim.master.errors import ContractError, ScenarioError, SimulationError
+from cosim.master.execution import Execution, FixedStepAlgorithm, RunReport, split_name
+from cosim.master.results import write_csv, write_npy
+from cosim.master.scenario import Scenario, apply_overrides, load_scenario
+from cosim.master.signals import make_signal
+from cosim.master.slave import FmuSlave
+from cosim.master.ssd import SystemStructure, read_ssd
+from cosim.master.verdict import HEALTH_SIGNALS, health_checks, verdict
 
 
 def base_step(steps_s: Mapping[str, float]) -> tuple[float, dict[str, int]]:
@@ -175,7 +175,7 @@ def summarize(scenario: Scenario, report: RunReport, steps_s: Mapping[str, float
               extra_checks: Sequence[dict] = ()) -> dict:
     """The run's summary: scenario, timing figures and the scenario's pass figures;
     `extra_checks` (e.g. the hardware path's) join the verdict."""
-    from cosim.figures import compute_figures
+    from cosim.master.figures import compute_figures
 
     in_steps = sum(report.step_wall_time_s.values())
     in_exchange = sum(report.exchange_wall_time_s.values())
@@ -285,7 +285,7 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         _write_results(report.results, out)
-        from cosim.plots import make_plots
+        from cosim.master.plots import make_plots
         summary["plots"] = [str(p) for p in make_plots(full.figures, report.results, out)]
         (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
     return summary

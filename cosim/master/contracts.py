@@ -9,12 +9,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping
 
-from cosim.slave import VariableInfo
+from cosim.master.slave import VariableInfo
 
 N_LEGS = 6
 
 # The controller role's `mode` output, by value (docs/contracts.md): the master reads these
-# names in its verdict (cosim.verdict) and its plots.
+# names in its verdict (cosim.master.verdict) and its plots.
 MODE_NAMES = ("TRACKING", "COLLISION_STOP", "COMPLIANT", "RECOVERING", "FAULT")
 
 

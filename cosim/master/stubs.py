@@ -1,6 +1,6 @@
 """Stub FMUs that satisfy (or deliberately break) a role's contract, for tests and swaps.
 
-`build_stub_fmu` writes a small pythonfmu FMU whose variables follow `cosim.contracts`, with
+`build_stub_fmu` writes a small pythonfmu FMU whose variables follow `cosim.master.contracts`, with
 units added to its modelDescription (pythonfmu has no unit attribute). Its dynamics are
 trivial, bounded and deterministic: each step, every Real output becomes
 ``gain * sin(sum of the numeric inputs) + 0.001 * k`` (k its position), Integer outputs
@@ -19,7 +19,7 @@ import zipfile
 from pathlib import Path
 from typing import Iterable, Mapping
 
-from cosim.contracts import CONTRACTS, Requirement
+from cosim.master.contracts import CONTRACTS, Requirement
 
 _SCRIPT = '''
 import math

@@ -14,7 +14,7 @@ Figures:
   `.ssd` with its three real FMUs, same step (2 ms: the bus's and controller's period, fmpy
   has one step for all) and scheme (Jacobi, every connector zero before the first step; the
   controller waits for its first valid measurement, docs/controller.md).
-  ``vs_fmpy_ssp_ratio_stub_controller`` is the same with a stub controller (cosim.stubs; the
+  ``vs_fmpy_ssp_ratio_stub_controller`` is the same with a stub controller (cosim.master.stubs; the
   figure before the controller could run under fmpy), ``vs_fmpy_ssp_ratio_stubs`` with every
   component a stub at 1 ms: the masters' own cost, nearly nothing else.
 """
@@ -24,13 +24,13 @@ import tempfile
 import time as wallclock
 from pathlib import Path
 
-from cosim.contracts import CONTRACTS
-from cosim.fmpy_ssp import simulate_like_fmpy, simulate_with_fmpy
-from cosim.paths import DEFAULT_SYSTEM, SCENARIO_DIR
-from cosim.runner import run_scenario
-from cosim.slave import FmuSlave
-from cosim.ssd import read_ssd
-from cosim.stubs import build_stub_fmu
+from cosim.master.contracts import CONTRACTS
+from cosim.master.fmpy_ssp import simulate_like_fmpy, simulate_with_fmpy
+from cosim.master.paths import DEFAULT_SYSTEM, SCENARIO_DIR
+from cosim.master.runner import run_scenario
+from cosim.master.slave import FmuSlave
+from cosim.master.ssd import read_ssd
+from cosim.master.stubs import build_stub_fmu
 
 
 def _against_fmpy(stop_s: float, step_s: float, sources) -> tuple[float, float]:

@@ -20,8 +20,8 @@ from pathlib import Path
 
 from lxml import etree
 
-from cosim.errors import ScenarioError
-from cosim.execution import Connection
+from cosim.master.errors import ScenarioError
+from cosim.master.execution import Connection
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

@@ -19,8 +19,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from cosim.errors import SimulationError
-from cosim.slave import Slave, VariableGroup
+from cosim.master.errors import SimulationError
+from cosim.master.slave import Slave, VariableGroup
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
@@ -244,7 +244,7 @@ class Execution:
 
     Examples
     --------
-    >>> from cosim.slave import MockSlave
+    >>> from cosim.master.slave import MockSlave
     >>> ex = Execution(0.001)
     >>> ex.add_slave(MockSlave("a", outputs={"y": 1.0}), step_multiple=1)
     >>> ex.add_slave(MockSlave("b", inputs={"u": 0.0}), step_multiple=2)

@@ -1,10 +1,10 @@
-/* cosim._fmi_calls: the master's per-step FMI 2 get and set of one variable type.
+/* cosim.master._fmi_calls: the master's per-step FMI 2 get and set of one variable type.
  *
  * A `TypeCall` holds an FMU's fmi2Get<Type>/fmi2Set<Type> function, its component, the value
  * references of one group's variables of that type and a value buffer. `read` calls the get
  * function and appends the values to a Python list; `write` converts a slice of a Python list
  * to C values and calls the set function unless they equal what the last write sent. The
- * conversions are cosim.slave.FmuSlave's (docs/master.md): Real takes float(v); Integer takes
+ * conversions are cosim.master.slave.FmuSlave's (docs/master.md): Real takes float(v); Integer takes
  * an int as it is and rounds anything else half to even (Python's round); Boolean takes the
  * truth of v, and for a string "1", "true", "yes" or "on" in any case, spaces around.
  * Done here, a call costs one C function call instead of ctypes' argument handling and a few
@@ -294,7 +294,7 @@ static PyGetSetDef TypeCall_getset[] = {
 
 static PyTypeObject TypeCallType = {
     PyVarObject_HEAD_INIT(NULL, 0)
-    .tp_name = "cosim._fmi_calls.TypeCall",
+    .tp_name = "cosim.master._fmi_calls.TypeCall",
     .tp_basicsize = sizeof(TypeCall),
     .tp_dealloc = (destructor)TypeCall_dealloc,
     .tp_flags = Py_TPFLAGS_DEFAULT,

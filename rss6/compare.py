@@ -6,7 +6,7 @@ import sys
 import tomllib
 from pathlib import Path
 
-from cosim.errors import CosimError, ScenarioError
+from cosim.master.errors import CosimError, ScenarioError
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -30,7 +30,7 @@ def load_tolerances(path: Path) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cosim.results import compare, read_results
+    from cosim.master.results import compare, read_results
 
     try:
         result_path = args.result / "results.npy" if args.result.is_dir() else args.result

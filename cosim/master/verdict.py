@@ -1,8 +1,8 @@
 """A run's verdict: named checks of its health beside the scenario's pass figures.
 
 `health_checks` reads the recorded results (pure functions of the results array and the
-scenario's ``[expect]``, `cosim.scenario.Expectations`); `verdict` is the conjunction of
-every check. Each check is a `cosim.figures.check` entry (docs/scenarios.md, "Checks").
+scenario's ``[expect]``, `cosim.master.scenario.Expectations`); `verdict` is the conjunction of
+every check. Each check is a `cosim.master.figures.check` entry (docs/scenarios.md, "Checks").
 The master always records the signals these checks read (`HEALTH_SIGNALS`).
 """
 from __future__ import annotations
@@ -11,9 +11,9 @@ from typing import Sequence
 
 import numpy as np
 
-from cosim.contracts import MODE_NAMES
-from cosim.figures import check
-from cosim.scenario import Expectations
+from cosim.master.contracts import MODE_NAMES
+from cosim.master.figures import check
+from cosim.master.scenario import Expectations
 
 MODE_SIGNAL = "controller.mode"
 BUS_OK_SIGNAL = "bus.bus_ok"

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-from cosim._fmi_calls import TypeCall
+from cosim.master._fmi_calls import TypeCall
 
 VARIABLE_TYPES = ("Real", "Integer", "Boolean", "String")
 
@@ -177,7 +177,7 @@ class MockSlave(Slave):
         self.ended = True
 
 
-_KIND_CODES = {"Real": 0, "Integer": 1, "Boolean": 2}     # cosim._fmi_calls.TypeCall's kind
+_KIND_CODES = {"Real": 0, "Integer": 1, "Boolean": 2}     # cosim.master._fmi_calls.TypeCall's kind
 _GET = {kind: f"fmi2Get{kind}" for kind in _KIND_CODES}
 _SET = {kind: f"fmi2Set{kind}" for kind in _KIND_CODES}
 _FMI2_WARNING = 1
@@ -280,7 +280,7 @@ class FmuSlave(Slave):
 
     # -- values -------------------------------------------------------------------------------
     def _calls(self, group: VariableGroup) -> list:
-        """Per type but String: (a `cosim._fmi_calls.TypeCall` on this FMU's get and set
+        """Per type but String: (a `cosim.master._fmi_calls.TypeCall` on this FMU's get and set
         function of the type, the type's first position in the group's values); built once
         and kept on `group` (a group belongs to the slave that made it)."""
         calls = group.fmi_calls

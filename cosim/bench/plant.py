@@ -3,7 +3,7 @@
 Both runs drive the same motion: the paper's circle (x = 0.025 sin 2t, y = 0.025 cos 2t
 about the home pose) as goal ticks from the controller core's IK, precomputed so that only
 the plant is timed. The FMU runs are a master's traffic per step through the master's own
-FMU slave (``cosim.slave.FmuSlave``): set six goal registers, ``fmi2DoStep``, read the 24
+FMU slave (``cosim.master.slave.FmuSlave``): set six goal registers, ``fmi2DoStep``, read the 24
 servo registers (what the loop reads: ``fmu_step_us`` and ``ratio``); a second FMU run also
 reads the truth (pose, twist, joint and motor torques) every step, as a recorder at 1 ms
 would (``fmu_step_with_truth_us``, ``ratio_with_truth``). The standalone run is the same
@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 from controller.core import ControllerCore
-from cosim.slave import FmuSlave
+from cosim.master.slave import FmuSlave
 from models import mx64
 from models.params import load_robot
 from models.plant import Rss6PlantSim, rpy_rate_matrix
@@ -47,9 +47,9 @@ def run_fmu(goal_ticks: np.ndarray, read_truth: bool
             ) -> tuple[float, float, dict[str, np.ndarray] | None]:
     """Wall and CPU time per step (s) of the FMU run, and its recorded truth if `read_truth`.
 
-    The FMU is driven as the master drives it (``cosim.slave.FmuSlave``: value references
+    The FMU is driven as the master drives it (``cosim.master.slave.FmuSlave``: value references
     resolved once into groups, one FMI call per group and type through the master's C
-    calls, ``cosim._fmi_calls``), not through fmpy's list-building convenience calls.
+    calls, ``cosim.master._fmi_calls``), not through fmpy's list-building convenience calls.
     """
     pose = circle_pose(load_robot().home_pose, 0.0)
     slave = FmuSlave("bench", FMU_PATH)

@@ -26,13 +26,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cosim.errors import CosimError
+    from cosim.master.errors import CosimError
 
-    from .cluster import dask_client
-    from .plots import draw_plots
-    from .report import study_report
-    from .runner import check_scenario_targets, run_study
-    from .study import SCENARIO_RUNNERS, StudyError, load_study
+    from cosim.sweep.cluster import dask_client
+    from cosim.sweep.plots import draw_plots
+    from cosim.sweep.report import study_report
+    from cosim.sweep.runner import check_scenario_targets, run_study
+    from cosim.sweep.study import SCENARIO_RUNNERS, StudyError, load_study
 
     try:
         study = load_study(args.study)

@@ -13,7 +13,7 @@ Keys (every path relative to the scenario file; times in s)::
     step_s = 0.001                        # overrides the .ssd's step annotation
     [parameters]                          # start values, "component.variable" = value
     "controller.K_x" = 200.0
-    [[signals]]                           # input signals (cosim.signals for the kinds)
+    [[signals]]                           # input signals (cosim.master.signals for the kinds)
     target = "plant.ext_force[1]"
     kind = "pulse"
     start_s = 1.0
@@ -22,13 +22,13 @@ Keys (every path relative to the scenario file; times in s)::
     [record]
     interval_s = 0.01
     signals = ["plant.pose[1]", "controller.pose_cmd[1]"]
-    [figures]                             # which pass figures to compute (cosim.figures)
+    [figures]                             # which pass figures to compute (cosim.master.figures)
     kind = "tracking"                     # its options follow (amplitude_m, settle_s, ...)
     also = ["id_check"]                   # further kinds, reported beside the verdict
     [compare]                             # regression tolerances against the reference
     default_abs = 1e-6
     signals = { "plant.pose[1]" = 1e-5 }
-    [expect]                              # the run's health (cosim.verdict), all optional
+    [expect]                              # the run's health (cosim.master.verdict), all optional
     modes = ["TRACKING", "COLLISION_STOP", "RECOVERING", "TRACKING"]  # default ["TRACKING"]
     end_modes = ["TRACKING"]              # default: any but COMPLIANT and FAULT
     bus_fault_windows_s = [[1.0, 1.5]]    # bus_ok may be false here (default: nowhere)
@@ -45,10 +45,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
 
-from cosim.contracts import MODE_NAMES
-from cosim.errors import ScenarioError
-from cosim.execution import ALGORITHMS
-from cosim.signals import make_signal
+from cosim.master.contracts import MODE_NAMES
+from cosim.master.errors import ScenarioError
+from cosim.master.execution import ALGORITHMS
+from cosim.master.signals import make_signal
 
 _TOP_KEYS = {"description", "system", "stop_time_s", "algorithm", "order", "realtime",
              "components", "parameters", "signals", "record", "figures", "compare",
@@ -61,7 +61,7 @@ _EXPECT_KEYS = {"modes", "end_modes", "bus_fault_windows_s", "max_bus_errors"}
 
 @dataclass
 class Expectations:
-    """What a healthy run of the scenario looks like (``[expect]``; cosim.verdict checks it).
+    """What a healthy run of the scenario looks like (``[expect]``; cosim.master.verdict checks it).
 
     modes : the controller's modes in the order the run should show them, repeats merged
     end_modes : the modes the run may end in

@@ -109,7 +109,7 @@ def instructions_per_period(steps: int, callgrind_file: Path) -> float:
     subprocess.run(["valgrind", "--tool=callgrind", "--collect-atstart=no",
                     "--toggle-collect=rss6_cascade_step",
                     f"--callgrind-out-file={callgrind_file}", sys.executable, "-c",
-                    f"from cosim.bench_controller import drive; drive({steps})"],
+                    f"from cosim.bench.controller import drive; drive({steps})"],
                    check=True, capture_output=True)
     for line in callgrind_file.read_text().splitlines():
         if line.startswith(("totals:", "summary:")):

@@ -16,9 +16,9 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from cosim.execution import Execution, FixedStepAlgorithm
-from cosim.slave import FmuSlave
-from cosim.ssd import pack_ssp, read_ssd
+from cosim.master.execution import Execution, FixedStepAlgorithm
+from cosim.master.slave import FmuSlave
+from cosim.master.ssd import pack_ssp, read_ssd
 
 
 def simulate_with_fmpy(ssd_path: str | Path, stop_time_s: float, step_s: float,

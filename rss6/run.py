@@ -5,8 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from cosim.errors import CosimError
-from cosim.paths import resolve_scenario
+from cosim.master.errors import CosimError
+from cosim.master.paths import resolve_scenario
 
 
 def _pairs(values: list[str], option: str) -> dict[str, str]:
@@ -40,8 +40,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cosim.runner import run_scenario
-    from cosim.verdict import describe_failed
+    from cosim.master.runner import run_scenario
+    from cosim.master.verdict import describe_failed
 
     path = resolve_scenario(args.scenario)
     out = args.out if args.out is not None else Path("out") / path.stem
@@ -60,8 +60,8 @@ def run(args: argparse.Namespace) -> int:
         print(line)
     print(f"results, summary.json and plots in {out}/")
     if args.write_reference is not None:
-        from cosim.paths import REFERENCE_DIR
-        from cosim.results import decimate, read_results, write_csv
+        from cosim.master.paths import REFERENCE_DIR
+        from cosim.master.results import decimate, read_results, write_csv
 
         reference = write_csv(decimate(read_results(out / "results.npy"), args.write_reference),
                               REFERENCE_DIR / f"{path.stem}.csv", significant_digits=9)

@@ -2,7 +2,7 @@
  *
  * usage: rss6_bench_core STATE_FILE ITERATIONS
  * STATE_FILE holds a raw rss6_model followed by 30 doubles: crank angles q_a, crank rates
- * qd_a, pose acceleration, measured drive torques, pose guess (written by controller/bench.py).
+ * qd_a, pose acceleration, measured drive torques, pose guess (written by cosim/bench/core.py).
  * The loop moves the crank angles along sinusoids of 0.02 rad amplitude, up to 1e-3 rad per
  * sample (a 500 Hz controller on a robot moving at 0.5 rad/s at the cranks), and warm-starts
  * each forward kinematics from the previous pose. Prints one line:

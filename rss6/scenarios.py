@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import argparse
 
-from cosim.errors import ScenarioError
-from cosim.paths import SCENARIO_DIR
+from cosim.master.errors import ScenarioError
+from cosim.master.paths import SCENARIO_DIR
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -12,7 +12,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cosim.scenario import load_scenario
+    from cosim.master.scenario import load_scenario
 
     for path in sorted(SCENARIO_DIR.glob("*.toml")):
         try:

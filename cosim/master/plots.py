@@ -9,7 +9,7 @@ from typing import Mapping
 
 import numpy as np
 
-from cosim.contracts import MODE_NAMES
+from cosim.master.contracts import MODE_NAMES
 
 
 def _pyplot():
@@ -110,7 +110,7 @@ def stages_plot(results, out_dir: Path) -> list[Path]:
 def contact_plot(results, out_dir: Path, point_P_m=(0.0, 0.0, 0.0)) -> list[Path]:
     """Path of the pushed point (`point_P_m` on the platform) against the applied force
     direction (paper fig. 10), in the base frame's x-y plane."""
-    from cosim.figures import platform_point
+    from cosim.master.figures import platform_point
 
     if not _has(results, "plant.pose[6]", "plant.ext_force[1]", "plant.ext_force[2]",
                 "plant.ext_force[3]"):

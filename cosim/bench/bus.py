@@ -23,7 +23,7 @@ import time
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from cosim.bus_fmu import BusDriver
+from cosim.master.bus_fmu import BusDriver
 from rss6.paths import BUILD_DIR, FMU_BUILD_DIR
 
 CODEC_BENCH = BUILD_DIR / "bin" / "dxl_bench_codec"
