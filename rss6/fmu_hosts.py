@@ -52,6 +52,13 @@ def fmus_in(folder: Path = FMU_BUILD_DIR) -> list[Path]:
     return sorted(folder.glob("*.fmu")) + sorted((folder / "fmi3").glob("*.fmu"))
 
 
+def label(fmu: Path) -> str:
+    """The FMU's name as the table shows it: its path under fmus/build/ (fmi3/Name.fmu)."""
+    path = fmu.resolve()
+    return str(path.relative_to(FMU_BUILD_DIR)) if path.is_relative_to(FMU_BUILD_DIR) \
+        else path.name
+
+
 def tool(host: str) -> Path:
     return TOOLS_DIR / host
 
@@ -122,6 +129,7 @@ def largest_difference(host: dict[str, np.ndarray], reference: np.ndarray) -> tu
 def run_host(fmu: Path, host: str, step_s: float, env: dict | None = None,
              cwd: Path | None = None) -> HostRun:
     """One host simulating `fmu` at `step_s`, compared with fmpy."""
+    fmu = fmu.resolve()
     stop_s = stop_time_s(fmu)
     with tempfile.TemporaryDirectory(prefix="rss6_hosts_") as scratch:
         out_csv, log = Path(scratch) / "out.csv", Path(scratch) / "check.log"
@@ -130,28 +138,28 @@ def run_host(fmu: Path, host: str, step_s: float, env: dict | None = None,
                                   capture_output=True, text=True, timeout=TIMEOUT_S,
                                   cwd=cwd or scratch, env=env)
         except subprocess.TimeoutExpired:
-            return HostRun(fmu.name, host, step_s, False, f"no result in {TIMEOUT_S} s (hang)")
+            return HostRun(label(fmu), host, step_s, False, f"no result in {TIMEOUT_S} s (hang)")
         output = done.stdout + done.stderr + (log.read_text() if log.exists() else "")
         found = problems(output)
         if done.returncode != 0 or found or not out_csv.exists():
             first = found[0] if found else output.strip()[-300:]
-            return HostRun(fmu.name, host, step_s, False,
+            return HostRun(label(fmu), host, step_s, False,
                            f"exit {done.returncode}: {first}")
         result = read_csv(out_csv)
     names = [name for name in result if name != "time"]
     difference, name = largest_difference(result, fmpy_result(fmu, step_s, stop_s, names))
     passed = difference <= RELATIVE_TOLERANCE
-    return HostRun(fmu.name, host, step_s, passed,
+    return HostRun(label(fmu), host, step_s, passed,
                    f"{len(names)} outputs, largest difference to fmpy {difference:.1e}"
                    + (f" ({name})" if name else ""))
 
 
 def validate(fmu: Path) -> HostRun:
-    done = subprocess.run([str(tool("fmusim")), "validate", str(fmu)], capture_output=True,
+    done = subprocess.run([str(tool("fmusim")), "validate", str(fmu.resolve())], capture_output=True,
                           text=True, timeout=TIMEOUT_S)
     found = problems(done.stdout + done.stderr)
     passed = done.returncode == 0 and not found
-    return HostRun(fmu.name, "fmusim validate", None, passed,
+    return HostRun(label(fmu), "fmusim validate", None, passed,
                    "valid" if passed else f"exit {done.returncode}: {(found or [''])[0]}")
 
 
@@ -164,11 +172,11 @@ def matrix(fmus: list[Path] | None = None, progress=print) -> list[HostRun]:
     rows = []
     for fmu in fmus or fmus_in():
         rows.append(validate(fmu))
-        progress(f"{fmu.name}: {rows[-1].detail}")
+        progress(f"{label(fmu)}: {rows[-1].detail}")
         for host in hosts_for(fmu):
             for step_s in STEPS_S:
                 rows.append(run_host(fmu, host, step_s))
-                progress(f"{fmu.name} {host} {step_s * 1e3:g} ms: "
+                progress(f"{label(fmu)} {host} {step_s * 1e3:g} ms: "
                          f"{'pass' if rows[-1].passed else 'FAIL'} {rows[-1].detail}")
     return rows
 

@@ -3,6 +3,7 @@
 A slave is ``setup / start / do_step(t_s, dt_s) / get / set / end`` (libcosim's life cycle).
 Variables are read and written in *groups* resolved once (`Slave.group`), so a step costs one
 FMI call per variable type, not one per variable. `FmuSlave` wraps fmpy's FMU2Slave;
+`Fmu3Slave` the same for FMI 3.0 (`FmuSlave` gives one for an FMI 3.0 FMU);
 `MockSlave` is built from Python callables and lets the algorithm be tested with no FMU.
 """
 from __future__ import annotations
@@ -19,6 +20,8 @@ from typing import Callable, Mapping, Sequence
 from cosim.master._fmi_calls import TypeCall
 
 VARIABLE_TYPES = ("Real", "Integer", "Boolean", "String")
+# FMI 3.0 and enumeration types under the FMI 2.0 names the master and the contracts use
+_TYPE_NAMES = {"Float64": "Real", "Int32": "Integer", "Enumeration": "Integer"}
 
 
 @dataclass(frozen=True)
@@ -203,6 +206,11 @@ class FmuSlave(Slave):
         How many of the FMU's last log messages to keep for error reports.
     """
 
+    def __new__(cls, name: str, fmu_path: Path, log_lines: int = 20):
+        if cls is FmuSlave and _fmi_version(Path(fmu_path)).startswith("3"):
+            cls = Fmu3Slave
+        return super().__new__(cls)
+
     def __init__(self, name: str, fmu_path: Path, log_lines: int = 20):
         from fmpy import read_model_description
 
@@ -212,7 +220,7 @@ class FmuSlave(Slave):
         if self.model_description.coSimulation is None:
             raise ValueError(f"{self.fmu_path} does not support co-simulation")
         self._variables = {
-            v.name: VariableInfo(v.name, "Integer" if v.type == "Enumeration" else v.type,
+            v.name: VariableInfo(v.name, _TYPE_NAMES.get(v.type, v.type),
                                  v.causality, v.unit if v.unit is not None else
                                  (v.declaredType.unit if v.declaredType is not None else None),
                                  v.valueReference)
@@ -328,6 +336,78 @@ class FmuSlave(Slave):
     def last_log(self) -> str:
         """The FMU's last log messages, one per line (for error reports)."""
         return "\n".join(self.log)
+
+
+def _as_kind(kind: str, value):
+    """`FmuSlave.set`'s conversions (cosim/fmi_calls.c) in Python, for the FMI 3.0 calls."""
+    if kind == "Real":
+        return float(value)
+    if kind == "Integer":
+        return value if type(value) is int else round(float(value))
+    if kind == "Boolean":
+        if isinstance(value, str):
+            return value.strip().lower() in ("1", "true", "yes", "on")
+        return bool(value)
+    return str(value)
+
+
+class Fmu3Slave(FmuSlave):
+    """An FMI 3.0 co-simulation FMU through fmpy's FMU3Slave (`FmuSlave` makes one when the
+    FMU says fmiVersion 3.0). The same life cycle, groups, value conversions and log; the
+    variables' FMI 3.0 types are named as FMI 2.0's (Float64 Real, Int32 Integer), so a
+    role's contract reads the same in both builds (docs/contracts.md). get and set go
+    through fmpy's typed calls, one per type and group."""
+
+    _CALLS = {"Real": ("getFloat64", "setFloat64"), "Integer": ("getInt32", "setInt32"),
+              "Boolean": ("getBoolean", "setBoolean"), "String": ("getString", "setString")}
+
+    def setup(self, start_time_s, stop_time_s, parameters):
+        from fmpy.fmi3 import FMU3Slave
+
+        self._unzip_dir = _extracted(self.fmu_path)
+        self._fmu = FMU3Slave(guid=self.model_description.guid, unzipDirectory=self._unzip_dir,
+                              modelIdentifier=self.model_description.coSimulation.modelIdentifier,
+                              instanceName=self.name)
+
+        def log_message(environment, status, category, message):
+            self.log.append(f"[{(category or b'').decode('utf-8', 'replace')}] "
+                            f"{(message or b'').decode('utf-8', 'replace')}")
+
+        self._fmu.instantiate(loggingOn=True, logMessage=log_message)
+        if parameters:
+            group = self.group(list(parameters))
+            self.set(group, [parameters[name] for name in group.names])
+        self._fmu.enterInitializationMode(startTime=start_time_s, stopTime=stop_time_s)
+
+    def do_step(self, t_s, dt_s):
+        try:
+            self._fmu.doStep(t_s, dt_s)
+        except Exception:
+            self._failed = True
+            raise
+
+    def get(self, group):
+        values: list = []
+        for kind, refs in group.value_references.items():
+            got = getattr(self._fmu, self._CALLS[kind][0])(refs)
+            values.extend(v.decode("utf-8") if isinstance(v, bytes) else v for v in got)
+        return values
+
+    def set(self, group, values):
+        values = list(values)
+        for kind, refs in group.value_references.items():
+            getattr(self._fmu, self._CALLS[kind][1])(
+                refs, [_as_kind(kind, v) for v in values[group.slices[kind]]])
+
+
+def _fmi_version(fmu_path: Path) -> str:
+    """The fmiVersion attribute of an FMU's model description."""
+    import xml.etree.ElementTree as ElementTree
+    import zipfile
+
+    with zipfile.ZipFile(fmu_path) as archive:
+        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+    return root.get("fmiVersion", "")
 
 
 # One extraction per FMU file (as it is on disk) and process, removed at exit: pythonfmu

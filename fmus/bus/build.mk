@@ -18,6 +18,7 @@ $(BUS_GEN)/bus_variables.h: fmus/bus/make_model_description.py \
 $(BUS_GEN)/modelDescription.xml: $(BUS_GEN)/bus_variables.h
 
 $(eval $(call c_fmu,DynamixelBus,$(BUS_GEN),$(BUS_SOURCES),-Ifmus/bus))
+$(eval $(call c_fmu3,DynamixelBus,$(BUS_GEN),$(BUS_SOURCES),-Ifmus/bus))
 $(FMU_BUILD)/DynamixelBus/binaries/linux64/DynamixelBus.so: $(BUS_HEADERS) \
     $(BUS_GEN)/bus_variables.h fmus/bus/build.mk
 

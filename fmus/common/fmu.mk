@@ -14,7 +14,8 @@
 ifndef FMU_COMMON_MK_INCLUDED
 FMU_COMMON_MK_INCLUDED := 1
 FMU_COMMON_DIR := fmus/common
-FMU_COMMON_DEPS := fmus/common/fmi2_cosim.c fmus/common/fmu.mk $(wildcard fmus/common/*.h)
+FMU_COMMON_DEPS := fmus/common/fmi2_cosim.c fmus/common/fmu.mk $(wildcard fmus/common/fmi2*.h) \
+                   fmus/common/fmu_model.h
 FMU_PACKAGER := fmus/common/make_fmu.py
 
 define c_fmu
@@ -30,5 +31,34 @@ $(FMU_BUILD)/$(1).fmu: $(2)/modelDescription.xml $(FMU_BUILD)/$(1)/binaries/linu
 	    $(if $(5),--resources $(5)) --out $$@
 
 BUILD_TARGETS += $(FMU_BUILD)/$(1).fmu
+endef
+
+# c_fmu3: the same model also as an FMI 3.0 co-simulation FMU, fmus/build/fmi3/Name.fmu
+# (same arguments as c_fmu but no resources; call it after c_fmu): the FMI 3.0 adaptor
+# fmi3_cosim.c on the FMI 2.0 one, only fmi3* exported (fmi3.map), the description
+# converted from the FMI 2.0 one (fmi3_model_description.py). The FMI 2.0 binary is a
+# prerequisite, so whatever it needs first (generated headers) exists.
+FMI3_COMMON_DEPS := fmus/common/fmi3_cosim.c fmus/common/fmi3.map $(FMU_COMMON_DEPS)
+FMI3_DESCRIPTION := fmus/common/fmi3_model_description.py
+
+define c_fmu3
+$(FMU_BUILD)/fmi3/$(1)/binaries/x86_64-linux/$(1).so: $(FMU_BUILD)/$(1)/binaries/linux64/$(1).so \
+        $(FMI3_COMMON_DEPS)
+	@mkdir -p $$(@D)
+	$(CC) $(CFLAGS_C99) -shared -fvisibility=hidden -Wl,--version-script=$(FMU_COMMON_DIR)/fmi3.map \
+	    -I$(FMU_COMMON_DIR) -I$(2) $(4) -o $$@ $(3) $(FMU_COMMON_DIR)/fmi2_cosim.c \
+	    $(FMU_COMMON_DIR)/fmi3_cosim.c -lm
+
+$(FMU_BUILD)/fmi3/$(1)/modelDescription.xml: $(2)/modelDescription.xml $(FMI3_DESCRIPTION) | $(STAMP)
+	@mkdir -p $$(@D)
+	$(PYTHON) $(FMI3_DESCRIPTION) $(2)/modelDescription.xml $$@
+
+$(FMU_BUILD)/fmi3/$(1).fmu: $(FMU_BUILD)/fmi3/$(1)/modelDescription.xml \
+        $(FMU_BUILD)/fmi3/$(1)/binaries/x86_64-linux/$(1).so $(FMU_PACKAGER) | $(STAMP)
+	$(PYTHON) $(FMU_PACKAGER) --model-description $(FMU_BUILD)/fmi3/$(1)/modelDescription.xml \
+	    --binary $(FMU_BUILD)/fmi3/$(1)/binaries/x86_64-linux/$(1).so --platform x86_64-linux \
+	    --out $$@
+
+BUILD_TARGETS += $(FMU_BUILD)/fmi3/$(1).fmu
 endef
 endif

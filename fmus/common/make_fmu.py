@@ -6,8 +6,8 @@ Usage (from the repository root, as the build.mk fragments call it)::
         --binary fmus/build/Trivial/binaries/linux64/Trivial.so \
         [--resources DIR] --out fmus/build/Trivial.fmu
 
-The shared object must be named after the ``modelIdentifier`` of the
-``<CoSimulation>`` element; the script checks that and exits with a message otherwise.
+``--platform x86_64-linux`` puts the binary where FMI 3.0 wants it. The shared object must
+be named after the ``modelIdentifier`` of the ``<CoSimulation>`` element; the script checks that and exits with a message otherwise.
 Only the standard library is used, so the build does not depend on fmpy.
 """
 from __future__ import annotations
@@ -43,7 +43,7 @@ def _add(archive: zipfile.ZipFile, source: Path, name: str) -> None:
 
 
 def package_fmu(model_description: Path, binary: Path, out: Path,
-                resources: Path | None = None) -> Path:
+                resources: Path | None = None, platform: str = "linux64") -> Path:
     """Write the FMU archive ``out`` and return its path."""
     identifier = model_identifier(model_description)
     if binary.name != f"{identifier}.so":
@@ -55,7 +55,7 @@ def package_fmu(model_description: Path, binary: Path, out: Path,
     partial = out.with_suffix(".fmu.partial")
     with zipfile.ZipFile(partial, "w") as archive:
         _add(archive, model_description, "modelDescription.xml")
-        _add(archive, binary, f"binaries/linux64/{binary.name}")
+        _add(archive, binary, f"binaries/{platform}/{binary.name}")
         if resources is not None:
             for path in sorted(p for p in resources.rglob("*") if p.is_file()):
                 _add(archive, path, f"resources/{path.relative_to(resources).as_posix()}")
@@ -69,9 +69,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--binary", type=Path, required=True)
     parser.add_argument("--resources", type=Path)
     parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--platform", default="linux64",
+                        help="binaries/ folder: linux64 (FMI 2.0) or x86_64-linux (FMI 3.0)")
     args = parser.parse_args(argv)
     try:
-        package_fmu(args.model_description, args.binary, args.out, args.resources)
+        package_fmu(args.model_description, args.binary, args.out, args.resources,
+                    args.platform)
     except FmuPackagingError as error:
         print(f"make_fmu: {error}", file=sys.stderr)
         return 1

@@ -15,3 +15,4 @@ $(FMU_BUILD)/CascadeController/binaries/linux64/CascadeController.so: \
         $(CASCADE_FMU_GENERATED)/cascade_fmu_generated.h $(CONTROLLER_HEADERS)
 
 $(eval $(call c_fmu,CascadeController,$(CASCADE_FMU_GENERATED),$(CASCADE_FMU_SOURCES),-I$(CONTROLLER_INCLUDE) $(CONTROLLER_OPTIMISATION)))
+$(eval $(call c_fmu3,CascadeController,$(CASCADE_FMU_GENERATED),$(CASCADE_FMU_SOURCES),-I$(CONTROLLER_INCLUDE) $(CONTROLLER_OPTIMISATION)))
