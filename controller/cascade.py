@@ -94,6 +94,11 @@ class _MonitorState(ctypes.Structure):
                 ("elapsed_ticks", ctypes.c_long)]
 
 
+class _Friction(ctypes.Structure):
+    _fields_ = [("coulomb_Nm", _D6), ("viscous_Nms", _D6),
+                ("speed_scale_rad_s", ctypes.c_double)]
+
+
 class _Config(ctypes.Structure):
     _fields_ = [("model", _Model), ("period_s", ctypes.c_double),
                 ("torque_per_current_NmpA", _D6), ("torque_offset_Nm", _D6),
@@ -101,10 +106,13 @@ class _Config(ctypes.Structure):
                 ("filter_alpha", ctypes.c_double), ("lead_s", ctypes.c_double),
                 ("deflection_rad_per_Nm", ctypes.c_double),
                 ("servo_integral_rate_per_s", ctypes.c_double),
-                ("drive_damping_Nms", ctypes.c_double),
+                ("emf_damping_Nms", ctypes.c_double),
                 ("recovery_tolerance_m", ctypes.c_double),
                 ("recovery_tolerance_rad", ctypes.c_double),
                 ("fk_tolerance_rad", ctypes.c_double),
+                ("friction", _Friction), ("estimator", ctypes.c_int),
+                ("observer_gain_per_s", ctypes.c_double),
+                ("compliant_acceleration", ctypes.c_int),
                 ("trajectory", _Trajectory), ("impedance", _Impedance),
                 ("monitor", _Monitor)]
 

@@ -128,8 +128,9 @@ _SIGNATURES = {
     "rss6_expected_torques": [_DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES,
                               ctypes.POINTER(ctypes.c_double)],
     "rss6_estimate_wrench": [_DOUBLES, _DOUBLES, _DOUBLES],
+    "rss6_inertia_wrench": [_DOUBLES, _DOUBLES],
     "rss6_force_monitor": [_DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES,
-                           ctypes.POINTER(_ForceMonitorResult)],
+                           ctypes.c_void_p, ctypes.POINTER(_ForceMonitorResult)],
 }
 
 
@@ -349,6 +350,15 @@ class ControllerCore:
                    context=(("tau_actual", tau_actual), ("u", u)))
         return w
 
+    def inertia_wrench(self, pose, pose_acc) -> np.ndarray:
+        """M(y) ÿ (6: N, N m; conjugate to ẏ): the task-space inertia at ``pose`` applied to
+        a pose acceleration (``rss6_inertia_wrench``)."""
+        pose, pose_acc = _vector(pose, 6, "pose"), _vector(pose_acc, 6, "pose_acc")
+        self._evaluate_jacobian(pose)
+        w = np.empty(6)
+        self._call("rss6_inertia_wrench", pose_acc, w, context=(("pose", pose),))
+        return w
+
     def _evaluate_jacobian(self, pose: np.ndarray) -> None:
         """Evaluate G (and G_u) at a reachable pose, joint limits not checked."""
         self._call("rss6_loop_jacobian", pose, np.zeros(6), np.empty((24, 6)), np.empty(24),
@@ -356,7 +366,8 @@ class ControllerCore:
 
     def force_monitor(self, crank_angles, crank_rates, pose_acc, tau_actual,
                       pose_guess) -> dict:
-        """One force-monitor evaluation for a measured state.
+        """One force-monitor evaluation for a measured state (rigid-body expected torques:
+        the cascade adds the drives' friction, ``controller.friction``).
 
         Returns
         -------
@@ -368,7 +379,7 @@ class ControllerCore:
             (crank_angles, "crank_angles"), (crank_rates, "crank_rates"),
             (pose_acc, "pose_acc"), (tau_actual, "tau_actual"), (pose_guess, "pose_guess"))]
         result = _ForceMonitorResult()
-        self._call("rss6_force_monitor", *arrays, ctypes.byref(result),
+        self._call("rss6_force_monitor", *arrays, None, ctypes.byref(result),
                    context=(("crank angles", arrays[0]),))
         figures = {name: np.array(getattr(result, name))
                    for name in ("pose", "pose_rate", "u", "tau_diff", "wrench")}

@@ -117,6 +117,12 @@ SCHEMA: dict[str, tuple[str, tuple[int, ...], Any, Any]] = {
     "controller.trajectory.p2p_target": ("float", (6,), -10.0, 10.0),
     "controller.trajectory.p2p_duration": ("float", (), 1e-6, 1e4),
     "controller.filter.current_time_constant": ("float", (), 0.0, 10.0),
+    "controller.friction.coulomb": ("float", (6,), 0.0, 100.0),
+    "controller.friction.viscous": ("float", (6,), 0.0, 100.0),
+    "controller.friction.speed_scale": ("float", (), 1e-9, 100.0),
+    "controller.estimator.method": ("int", (), 0, 1),
+    "controller.estimator.observer_gain": ("float", (), 1e-9, 1e6),
+    "controller.estimator.compliant_acceleration": ("int", (), 0, 1),
     "plant.current_noise_A": ("float", (), 0.0, 1.0),
     "plant.noise_seed": ("int", (), 0, 2**31 - 1),
 }

@@ -116,8 +116,8 @@ def test_goal_offset_through_the_servo_pi_delivers_the_expected_torque_and_hands
                                    overrides={"controller.deflection_compensation": 1.0})
     assert controller._config.servo_integral_rate_per_s == pytest.approx(ki / kp, rel=1e-15)
     motor = mx64.MotorConstants.from_robot(ROBOT)
-    assert controller._config.drive_damping_Nms == pytest.approx(
-        motor.emf_damping_Nms + ROBOT["motor.viscous_friction"], rel=1e-12)
+    assert controller._config.emf_damping_Nms == pytest.approx(motor.emf_damping_Nms, rel=1e-12)
+    assert list(controller._config.friction.viscous_Nms) == [ROBOT["motor.viscous_friction"]] * 6
     goal = controller.reset()
     integral = np.zeros(6)
     offsets = []

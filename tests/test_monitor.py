@@ -13,10 +13,13 @@ from controller.cascade import (CascadeConfigurationError, CascadeController, Ca
 from controller.core import ControllerCore
 from models.params import load_robot
 
-# The ideal servo plant below has no static deflection, so there is nothing to compensate;
-# the monitor's timing is tested unfiltered (the filter has its own test).
+# The ideal servo plant below has no static deflection and no friction, so there is nothing
+# to compensate and the controller models none (friction has its own tests,
+# test_estimators.py); the monitor's timing is tested unfiltered (the filter has its own test).
 ROBOT = load_robot(overrides={"controller.deflection_compensation": 0.0,
-                              "controller.filter.current_time_constant": 0.0})
+                              "controller.filter.current_time_constant": 0.0,
+                              "controller.friction.coulomb": [0.0] * 6,
+                              "controller.friction.viscous": [0.0] * 6})
 PERIOD_S = ROBOT["bus.control_period_s"]
 HOME = ROBOT.home_pose
 CORE = ControllerCore(ROBOT)
@@ -48,14 +51,16 @@ def projected_wrench(pose, point_P, force_B):
 
 
 class IdealServoPlant:
-    """Cranks at the last goal; currents of the nominal model plus an external force."""
+    """Cranks at the last goal; currents of the nominal model plus an external force (and
+    `friction(crank_rates)`, N m, the drives' friction, if given)."""
 
-    def __init__(self, noise_A=0.0, seed=0):
+    def __init__(self, noise_A=0.0, seed=0, friction=None):
         self.history = [HOME.copy(), HOME.copy()]
         self.gain = ROBOT.array("controller.torque_per_current")
         self.offset = ROBOT.array("controller.torque_offset")
         self.noise_A = noise_A
         self.rng = np.random.default_rng(seed)
+        self.friction = friction
 
     def measure(self, goal, force_B, point_P=np.zeros(3)):
         pose = CORE.forward_kinematics(goal, self.history[-1])
@@ -66,6 +71,8 @@ class IdealServoPlant:
         jacobian, _ = CORE.loop_jacobian(pose, rate)
         crank_jacobian = np.asarray(jacobian).reshape(24, 6)[6::3]
         tau = u - np.linalg.solve(crank_jacobian.T, projected_wrench(pose, point_P, force_B))
+        if self.friction is not None:
+            tau = tau + self.friction(crank_jacobian @ rate)
         current = (tau - self.offset) / self.gain
         current += self.rng.uniform(-self.noise_A, self.noise_A, 6)
         return goal, crank_jacobian @ rate, current

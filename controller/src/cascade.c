@@ -51,7 +51,6 @@
     X(PWM_FULL, "servo.pwm_full_scale", 1, 0, "1", "PID output meaning full supply voltage (servo stiffness)") \
     X(TICKS, "servo.ticks_per_rev", 1, 1, "1", "Encoder ticks per revolution (servo stiffness)") \
     X(I_GAIN, "servo.i_gain_register", 1, 1, "1", "Servo I gain register, Ki = I*1000/2048 PWM units per tick second (servo feedforward)") \
-    X(VISCOUS, "motor.viscous_friction", 1, 0, "N.m.s/rad", "Output-side viscous friction (servo feedforward)") \
     X(DEFLECTION, "controller.deflection_compensation", 1, 0, "1", "Fraction of the servo's static deflection under the expected torque added to each goal") \
     X(PERIOD, "bus.control_period_s", 1, 0, "s", "Control period: the controller steps once per period") \
     X(TORQUE_GAIN, "controller.torque_per_current", 6, 0, "N.m/A", "Current-to-torque calibration gain per servo") \
@@ -77,7 +76,13 @@
     X(BLEND, "controller.trajectory.blend_in_time", 1, 0, "s", "Circle and heave blend in from the home pose over this time") \
     X(P2P_TARGET, "controller.trajectory.p2p_target", 6, 0, POSE_UNITS, "Point-to-point goal pose") \
     X(P2P_DURATION, "controller.trajectory.p2p_duration", 1, 0, "s", "Point-to-point duration (quintic profile)") \
-    X(FILTER_TC, "controller.filter.current_time_constant", 1, 0, "s", "First-order filter on measured and expected torques; 0 is off")
+    X(FILTER_TC, "controller.filter.current_time_constant", 1, 0, "s", "First-order filter on measured and expected torques; 0 is off") \
+    X(FRICTION_COULOMB, "controller.friction.coulomb", 6, 0, "N.m", "Coulomb friction per motor in the expected torques, output side") \
+    X(FRICTION_VISCOUS, "controller.friction.viscous", 6, 0, "N.m.s/rad", "Viscous friction per motor in the expected torques, output side") \
+    X(FRICTION_SCALE, "controller.friction.speed_scale", 1, 0, "rad/s", "Coulomb part coulomb tanh(rate / speed_scale): fades to 0 at rest, where static friction is unknown") \
+    X(ESTIMATOR, "controller.estimator.method", 1, 1, "1", "Wrench estimator: 0 expected torques (paper), 1 generalised-momentum observer") \
+    X(OBSERVER_GAIN, "controller.estimator.observer_gain", 1, 0, "1/s", "Momentum observer gain K: the estimate follows the wrench through K / (s + K)") \
+    X(COMPLIANT_ACC, "controller.estimator.compliant_acceleration", 1, 1, "1", "1: in COMPLIANT and RECOVERING the expected torques take the measured pose acceleration")
 
 #define AS_ENUM(id, key, count, integer, unit, description) S_##id, S_##id##_LAST = S_##id + (count) - 1,
 enum { RSS6_SETTINGS(AS_ENUM) S_COUNT };
@@ -219,7 +224,6 @@ static int check_settings(const double *s, char *message, size_t size)
         {S_ROTOR_INERTIA, "motor.rotor_inertia"},
         {S_DEFLECTION, "controller.deflection_compensation"},
         {S_I_GAIN, "servo.i_gain_register"},
-        {S_VISCOUS, "motor.viscous_friction"},
     };
     for (size_t i = 0; i < sizeof non_negative / sizeof non_negative[0]; ++i) {
         if (s[non_negative[i].index] < 0.0) {
@@ -241,6 +245,36 @@ static int check_settings(const double *s, char *message, size_t size)
     }
     if (!(s[S_TOL_POSITION] > 0.0) || !(s[S_TOL_ANGLE] > 0.0)) {
         snprintf(message, size, "controller.monitor.recovery_tolerance_*: must be positive");
+        return 1;
+    }
+    for (int k = 0; k < 6; ++k) {
+        if (s[S_FRICTION_COULOMB + k] < 0.0 || s[S_FRICTION_VISCOUS + k] < 0.0) {
+            snprintf(message, size, "controller.friction.%s[%d]: must be >= 0, got %g",
+                     s[S_FRICTION_COULOMB + k] < 0.0 ? "coulomb" : "viscous", k + 1,
+                     fmin(s[S_FRICTION_COULOMB + k], s[S_FRICTION_VISCOUS + k]));
+            return 1;
+        }
+    }
+    if (!(s[S_FRICTION_SCALE] > 0.0)) {
+        snprintf(message, size, "controller.friction.speed_scale: must be positive, got %g",
+                 s[S_FRICTION_SCALE]);
+        return 1;
+    }
+    if (s[S_ESTIMATOR] != RSS6_ESTIMATOR_EXPECTED_TORQUES
+        && s[S_ESTIMATOR] != RSS6_ESTIMATOR_MOMENTUM_OBSERVER) {
+        snprintf(message, size, "controller.estimator.method: must be 0 (expected torques) or "
+                                "1 (momentum observer), got %g", s[S_ESTIMATOR]);
+        return 1;
+    }
+    if (!(s[S_OBSERVER_GAIN] > 0.0 && s[S_OBSERVER_GAIN] * s[S_PERIOD] < 1.0)) {
+        snprintf(message, size, "controller.estimator.observer_gain: must be positive and "
+                                "below 1 / bus.control_period_s = %g, got %g",
+                 1.0 / s[S_PERIOD], s[S_OBSERVER_GAIN]);
+        return 1;
+    }
+    if (s[S_COMPLIANT_ACC] != 0.0 && s[S_COMPLIANT_ACC] != 1.0) {
+        snprintf(message, size, "controller.estimator.compliant_acceleration: must be 0 or 1, "
+                                "got %g", s[S_COMPLIANT_ACC]);
         return 1;
     }
     return 0;
@@ -273,13 +307,18 @@ int rss6_cascade_configure(rss6_cascade_config *config, const double *s,
                                   / s[S_RESISTANCE] * s[S_TICKS] / (2.0 * RSS6_PI);
     config->deflection_rad_per_Nm =
         stiffness_Nm_per_rad > 0.0 ? s[S_DEFLECTION] / stiffness_Nm_per_rad : 0.0;
-    /* Integral to proportional gain of the servo's PI (Ki / Kp, 1/s) and the drive's velocity
-     * damping: back-EMF (eta N^2 k_t k_e / R, k_e = k_t in SI) plus viscous friction. */
+    /* Integral to proportional gain of the servo's PI (Ki / Kp, 1/s) and the drive's back-EMF
+     * damping (eta N^2 k_t k_e / R, k_e = k_t in SI); its viscous friction is per motor. */
     config->servo_integral_rate_per_s =
         s[S_P_GAIN] > 0.0 ? (s[S_I_GAIN] * 1000.0 / 2048.0) / (s[S_P_GAIN] / 8.0) : 0.0;
-    config->drive_damping_Nms = s[S_EFFICIENCY] * s[S_GEAR_RATIO] * s[S_GEAR_RATIO]
-                                * s[S_TORQUE_CONSTANT] * s[S_TORQUE_CONSTANT] / s[S_RESISTANCE]
-                                + s[S_VISCOUS];
+    config->emf_damping_Nms = s[S_EFFICIENCY] * s[S_GEAR_RATIO] * s[S_GEAR_RATIO]
+                              * s[S_TORQUE_CONSTANT] * s[S_TORQUE_CONSTANT] / s[S_RESISTANCE];
+    memcpy(config->friction.coulomb_Nm, s + S_FRICTION_COULOMB, sizeof(double) * 6);
+    memcpy(config->friction.viscous_Nms, s + S_FRICTION_VISCOUS, sizeof(double) * 6);
+    config->friction.speed_scale_rad_s = s[S_FRICTION_SCALE];
+    config->estimator = (int)s[S_ESTIMATOR];
+    config->observer_gain_per_s = s[S_OBSERVER_GAIN];
+    config->compliant_acceleration = (int)s[S_COMPLIANT_ACC];
     config->recovery_tolerance_m = s[S_TOL_POSITION];
     config->recovery_tolerance_rad = s[S_TOL_ANGLE];
     /* A millionth of an encoder tick: the FK's residual stays far below the measurement's
@@ -339,7 +378,8 @@ static rss6_status crank_goal(const rss6_cascade_config *config, rss6_cascade *c
     double r = config->servo_integral_rate_per_s, h = config->period_s;
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
         int crank = RSS6_Q_LEG(leg, RSS6_JOINT_CRANK);
-        double tau = u[leg] + config->drive_damping_Nms * data->qd[crank];
+        double damping = config->emf_damping_Nms + config->friction.viscous_Nms[leg];
+        double tau = u[leg] + damping * data->qd[crank];
         double e = (config->deflection_rad_per_Nm * tau - r * cascade->servo_integral_rad_s[leg])
                    / (1.0 + r * h);
         cascade->servo_integral_rad_s[leg] += e * h;
@@ -360,6 +400,9 @@ rss6_status rss6_cascade_reset(const rss6_cascade_config *config, rss6_cascade *
     cascade->data.fk_tolerance_rad = config->fk_tolerance_rad;
     rss6_monitor_reset(&cascade->monitor);
     rss6_impedance_reset(&cascade->impedance);
+    /* the gain was checked in configure */
+    (void)rss6_momentum_observer_reset(&cascade->observer, config->observer_gain_per_s,
+                                       config->period_s);
     const double *start = config->trajectory.start_pose;
     memcpy(cascade->path_pose, start, sizeof cascade->path_pose);
     memcpy(cascade->hold_pose, start, sizeof cascade->hold_pose);
@@ -392,7 +435,9 @@ static int deviation_at_rest(const rss6_cascade_config *config, const rss6_imped
     return 1;
 }
 
-/* Measurement half of the period: tau_actual, FK, u, (filter), w_e, mode update. */
+/* Measurement half of the period: tau_actual, FK, u (with the drives' friction and, while
+ * compliant, the measured acceleration), (filter), w_e or the observer's residual, mode
+ * update. */
 static rss6_status monitor_period(const rss6_cascade_config *config, rss6_cascade *cascade,
                                   const rss6_cascade_input *input)
 {
@@ -401,13 +446,47 @@ static rss6_status monitor_period(const rss6_cascade_config *config, rss6_cascad
         tau_actual[i] = config->torque_per_current_NmpA[i] * input->current_A[i]
                         + config->torque_offset_Nm[i];
     }
+    static const double NO_ACCELERATION[6] = {0};
+    int observer = config->estimator == RSS6_ESTIMATOR_MOMENTUM_OBSERVER;
     rss6_force_monitor_result result;
     rss6_status status = rss6_force_monitor(&config->model, &cascade->data, input->position_rad,
-                                            input->velocity_rad_s, cascade->model_acc,
-                                            tau_actual, cascade->measured_pose, &result);
+                                            input->velocity_rad_s,
+                                            observer ? NO_ACCELERATION : cascade->model_acc,
+                                            tau_actual, cascade->measured_pose,
+                                            &config->friction, &result);
     if (status != RSS6_OK) {
         return status;
     }
+    rss6_mode mode = cascade->monitor.mode;
+    if (!observer && config->compliant_acceleration && cascade->measured_rate_valid
+        && (mode == RSS6_MODE_COMPLIANT || mode == RSS6_MODE_RECOVERING)) {
+        /* The robot's own inertial reaction M ydd, ydd from the measured pose rates of this
+         * period and the last (the commanded acceleration would close a loop through last
+         * period's estimate, docs/controller.md step 2) */
+        double acc[6], w_acc[6], u_acc[6];
+        for (int j = 0; j < 6; ++j) {
+            acc[j] = (result.pose_rate[j] - cascade->measured_rate[j]) / config->period_s;
+        }
+        status = rss6_inertia_wrench(&config->model, &cascade->data, acc, w_acc);
+        if (status != RSS6_OK) {
+            return status;
+        }
+        m6_apply_t(cascade->data.Gu_inv, w_acc, u_acc); /* w = G_u^T u */
+        for (int i = 0; i < 6; ++i) {
+            result.u[i] += u_acc[i];
+            result.wrench[i] += w_acc[i];
+        }
+    }
+    double observed[6];
+    if (observer) {
+        status = rss6_momentum_observer_update(&config->model, &cascade->data,
+                                               &cascade->observer, &result, observed);
+        if (status != RSS6_OK) {
+            return status;
+        }
+    }
+    memcpy(cascade->measured_rate, result.pose_rate, sizeof cascade->measured_rate);
+    cascade->measured_rate_valid = 1;
     memcpy(cascade->measured_pose, result.pose, sizeof cascade->measured_pose);
     cascade->cond = result.cond;
     if (config->filter_alpha < 1.0) {
@@ -427,6 +506,9 @@ static rss6_status monitor_period(const rss6_cascade_config *config, rss6_cascad
         memcpy(cascade->tau_actual_Nm, tau_actual, sizeof tau_actual);
         memcpy(cascade->u_Nm, result.u, sizeof result.u);
         memcpy(cascade->wrench, result.wrench, sizeof result.wrench);
+    }
+    if (observer) { /* the observer is its own filter: its input is unfiltered */
+        memcpy(cascade->wrench, observed, sizeof observed);
     }
     rss6_monitor_update(&config->monitor, &cascade->monitor, cascade->wrench,
                         deviation_at_rest(config, &cascade->impedance));

@@ -4,14 +4,14 @@
 
 /* f = m (a_com - g) and n = I alpha + omega x I omega of one body, given I omega and
  * I alpha (B components, I about the COM). */
-static inline void body_wrench(const rss6_model *model, double mass, const double acc_com_B[3],
+static inline void body_wrench(const double gravity_B[3], double mass, const double acc_com_B[3],
                                const double omega_B[3], const double inertia_omega_B[3],
                                const double inertia_alpha_B[3], double force_B[3],
                                double moment_B[3])
 {
     double gyro[3];
     for (int k = 0; k < 3; ++k) {
-        force_B[k] = mass * (acc_com_B[k] - model->gravity_B_mps2[k]);
+        force_B[k] = mass * (acc_com_B[k] - gravity_B[k]);
     }
     v3_cross(omega_B, inertia_omega_B, gyro);
     for (int k = 0; k < 3; ++k) {
@@ -41,9 +41,9 @@ static void platform_inertia_apply(const rss6_model *model, const double R_BP[3]
 
 /* The platform chain P-P-P-R(yaw)-R(pitch)-R(roll) at the orientation R_BP with rate matrix
  * E: tau[0:3] = F, tau[3:6] = E^T n_P. */
-static void platform_rnea(const rss6_model *model, const double R_BP[3][3],
-                          const double E[3][3], const double qd[6], const double qdd[6],
-                          double tau[6])
+static void platform_rnea(const rss6_model *model, const double gravity_B[3],
+                          const double R_BP[3][3], const double E[3][3], const double qd[6],
+                          const double qdd[6], double tau[6])
 {
     double omega[3], alpha[3], alpha_rate[3], com_B[3], acc_com[3];
     double tangential[3], centripetal[3], inertia_omega[3], inertia_alpha[3];
@@ -62,7 +62,7 @@ static void platform_rnea(const rss6_model *model, const double R_BP[3][3],
     }
     platform_inertia_apply(model, R_BP, omega, inertia_omega);
     platform_inertia_apply(model, R_BP, alpha, inertia_alpha);
-    body_wrench(model, model->platform_mass_kg, acc_com, omega, inertia_omega, inertia_alpha,
+    body_wrench(gravity_B, model->platform_mass_kg, acc_com, omega, inertia_omega, inertia_alpha,
                 force, moment);
     v3_cross(com_B, force, lever);
     for (int k = 0; k < 3; ++k) {
@@ -75,7 +75,8 @@ static void platform_rnea(const rss6_model *model, const double R_BP[3][3],
 /* Every leg: crank (theta1), massless elbow body (theta2), rod (theta3); joint rates,
  * accelerations and torques leg-indexed ([joint][leg]), all legs in one loop that vectorises
  * (restrict: no argument aliases another). */
-static void legs_rnea(const rss6_model *restrict model, const rss6_model_cache *restrict cache,
+static void legs_rnea(const rss6_model *restrict model, const double gravity_B[restrict 3],
+                      const rss6_model_cache *restrict cache,
                       const rss6_leg_frames *restrict frames,
                       const double thetad[restrict 3][RSS6_N_LEGS],
                       const double thetadd[restrict 3][RSS6_N_LEGS],
@@ -108,8 +109,8 @@ static void legs_rnea(const rss6_model *restrict model, const rss6_model_cache *
                             d, omega_rod, inertia_omega);
         axial_inertia_apply(model->rod_inertia_axial_kgm2, model->rod_inertia_transverse_kgm2,
                             d, alpha_rod, inertia_alpha);
-        body_wrench(model, model->rod_mass_kg, acc_rod, omega_rod, inertia_omega, inertia_alpha,
-                    rod_force, rod_moment);
+        body_wrench(gravity_B, model->rod_mass_kg, acc_rod, omega_rod, inertia_omega,
+                    inertia_alpha, rod_force, rod_moment);
         v3_cross(rod_com, rod_force, lever);
         for (int k = 0; k < 3; ++k) {
             tip_moment[k] = rod_moment[k] + lever[k]; /* about the crank tip */
@@ -126,7 +127,7 @@ static void legs_rnea(const rss6_model *restrict model, const rss6_model_cache *
         double crank_B[3], tip_lever[3], e1_cross_g[3];
         v3_scale(model->crank_length_m, e1, crank_B);
         v3_cross(crank_B, rod_force, tip_lever);
-        v3_cross(e1, model->gravity_B_mps2, e1_cross_g);
+        v3_cross(e1, gravity_B, e1_cross_g);
         tau[0][leg] = accelerations[0] * crank_inertia - mass * c * v3_dot(axis, e1_cross_g)
                       + v3_dot(axis, tip_lever) + v3_dot(axis, tip_moment);
     }
@@ -134,15 +135,16 @@ static void legs_rnea(const rss6_model *restrict model, const rss6_model_cache *
 
 /* RNEA with the platform's R_BP and E and the legs' joint frames at q already evaluated;
  * qd and qdd: the platform's rates and accelerations (6), thetad and thetadd the legs'
- * (leg-indexed). */
-static void rnea(const rss6_model *model, const rss6_model_cache *cache, const double R_BP[3][3],
+ * (leg-indexed); gravity_B the gravity acceleration (the model's, or 0 for M qdd alone). */
+static void rnea(const rss6_model *model, const double gravity_B[3],
+                 const rss6_model_cache *cache, const double R_BP[3][3],
                  const double E[3][3], const rss6_leg_frames *legs, const double qd[6],
                  const double qdd[6], const double thetad[3][RSS6_N_LEGS],
                  const double thetadd[3][RSS6_N_LEGS], double tau[24],
                  double tau_legs[3][RSS6_N_LEGS])
 {
-    platform_rnea(model, R_BP, E, qd, qdd, tau);
-    legs_rnea(model, cache, legs, thetad, thetadd, tau_legs);
+    platform_rnea(model, gravity_B, R_BP, E, qd, qdd, tau);
+    legs_rnea(model, gravity_B, cache, legs, thetad, thetadd, tau_legs);
     rss6i_legs_scatter(tau_legs, tau);
 }
 
@@ -163,8 +165,8 @@ rss6_status rss6_rnea(const rss6_model *model, rss6_data *data, const double q[2
     double thetad[3][RSS6_N_LEGS], thetadd[3][RSS6_N_LEGS], tau_legs[3][RSS6_N_LEGS];
     rss6i_legs_gather(qd, thetad);
     rss6i_legs_gather(qdd, thetadd);
-    rnea(model, &data->model_cache, R_BP, E, &legs, qd, qdd, thetad, thetadd, data->tau_id,
-         tau_legs);
+    rnea(model, model->gravity_B_mps2, &data->model_cache, R_BP, E, &legs, qd, qdd, thetad,
+         thetadd, data->tau_id, tau_legs);
     for (int i = 0; i < RSS6_N_Q; ++i) {
         tau_out[i] = data->tau_id[i];
     }
@@ -184,10 +186,24 @@ void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const
     rss6i_legs_gather(data->qd, thetad);
     rss6i_legs_apply(data->G_legs, ydd, g, thetadd);
     rss6i_legs_scatter(thetadd, data->qdd);
-    rnea(model, &data->model_cache, data->R_BP, data->E, &data->legs, data->qd, data->qdd,
-         thetad, thetadd, data->tau_id, tau_legs);
+    rnea(model, model->gravity_B_mps2, &data->model_cache, data->R_BP, data->E, &data->legs,
+         data->qd, data->qdd, thetad, thetadd, data->tau_id, tau_legs);
     rss6i_legs_apply_t(data->G_legs, tau_legs, data->tau_id, projected);
     m6_apply_t(data->Gu_inv, projected, u_out); /* u = G_u^-T G^T tau_ID */
+}
+
+void rss6i_inertia_times(const rss6_model *model, const rss6_data *data, const double v[6],
+                         double out[6])
+{
+    /* M v = G^T M_tree G v: the RNEA at rest (no rates) without gravity, qdd = G v */
+    static const double NO_GRAVITY[3] = {0.0, 0.0, 0.0};
+    static const double AT_REST_LEGS[3][RSS6_N_LEGS] = {{0.0}};
+    static const double AT_REST[6] = {0.0};
+    double thetadd[3][RSS6_N_LEGS], tau_legs[3][RSS6_N_LEGS], tau[RSS6_N_Q];
+    rss6i_legs_apply(data->G_legs, v, AT_REST_LEGS, thetadd);
+    rnea(model, NO_GRAVITY, &data->model_cache, data->R_BP, data->E, &data->legs, AT_REST, v,
+         AT_REST_LEGS, thetadd, tau, tau_legs);
+    rss6i_legs_apply_t(data->G_legs, tau_legs, tau, out);
 }
 
 rss6_status rss6_expected_torques(const rss6_model *model, rss6_data *data, const double y[6],

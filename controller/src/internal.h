@@ -209,5 +209,10 @@ rss6_status rss6i_forward_kinematics(const rss6_model *model, rss6_data *data,
 /* u from data->q, legs, qd, G, g (rss6i_jacobian and rss6i_rates done) and ydd. */
 void rss6i_torques_from_jacobian(const rss6_model *model, rss6_data *data, const double ydd[6],
                                  double u_out[6]);
+/* out = M(y) v, the task-space inertia (conjugate to yd: [N; N m]) at the pose of the last
+ * rss6i_jacobian applied to a pose-space vector v (an acceleration, or a rate: M yd is the
+ * generalised momentum). */
+void rss6i_inertia_times(const rss6_model *model, const rss6_data *data, const double v[6],
+                         double out[6]);
 
 #endif

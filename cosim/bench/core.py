@@ -32,8 +32,19 @@ def measured_state(core: ControllerCore, pose: np.ndarray) -> list[np.ndarray]:
     return [core.ik(pose)[6::3], G_u @ pose_rate, pose_acc, tau_actual, guess]
 
 
-def native_rate(core: ControllerCore, state: list[np.ndarray], iterations: int) -> dict:
-    """Run the native loop on the core's model.
+def friction_state(robot) -> np.ndarray:
+    """The controller's friction settings as the native loop reads them: Coulomb (6),
+    viscous (6), speed scale."""
+    return np.concatenate([robot.array("controller.friction.coulomb"),
+                           robot.array("controller.friction.viscous"),
+                           [robot["controller.friction.speed_scale"]]])
+
+
+def native_rate(core: ControllerCore, state: list[np.ndarray], iterations: int,
+                variant: str = "plain") -> dict:
+    """Run the native loop on the core's model: the force monitor alone (``plain``), with
+    the drives' friction (``friction``), or with friction and the momentum observer's
+    update (``observer``); `state` ends with :func:`friction_state`.
 
     ``force_monitor_hz`` counts the loop's own CPU time (the rate on one core, whatever else
     the shared machine runs); ``force_monitor_wall_hz`` is the wall-clock rate.
@@ -45,7 +56,7 @@ def native_rate(core: ControllerCore, state: list[np.ndarray], iterations: int) 
         state_file.write_bytes(ctypes.string_at(ctypes.addressof(core._model),
                                                 ctypes.sizeof(core._model))
                                + np.concatenate(state).astype(np.float64).tobytes())
-        output = subprocess.run([str(BENCH_BINARY), str(state_file), str(iterations)],
+        output = subprocess.run([str(BENCH_BINARY), str(state_file), str(iterations), variant],
                                 check=True, capture_output=True, text=True).stdout.split()
     figures = dict(zip(output[::2], (float(value) for value in output[1::2])))
     return {"force_monitor_hz": figures["iterations"] / figures["cpu_seconds"],
@@ -57,7 +68,7 @@ def native_rate(core: ControllerCore, state: list[np.ndarray], iterations: int) 
 
 def binding_rate(core: ControllerCore, state: list[np.ndarray], iterations: int) -> float:
     """Force-monitor calls per second through the Python binding (wall clock)."""
-    crank_angles, crank_rates, pose_acc, tau_actual, guess = state
+    crank_angles, crank_rates, pose_acc, tau_actual, guess = state[:5]
     start = time.perf_counter()
     for _ in range(iterations):
         guess = core.force_monitor(crank_angles, crank_rates, pose_acc, tau_actual, guess)["pose"]
@@ -69,11 +80,16 @@ def measure(args: argparse.Namespace) -> dict:
     robot = load_robot()
     core = ControllerCore(robot)
     pose = robot.home_pose + np.array([0.01, -0.015, 0.02, 0.03, -0.02, 0.04])
-    state = measured_state(core, pose)
-    native = native_rate(core, state, 20_000 if args.quick else 500_000)
+    state = measured_state(core, pose) + [friction_state(robot)]
+    iterations = 20_000 if args.quick else 500_000
+    native = native_rate(core, state, iterations)
+    variants = {variant: native_rate(core, state, iterations, variant)["force_monitor_hz"]
+                for variant in ("friction", "observer")}
     python_iterations = 2_000 if args.quick else 20_000
     return {**native,
+            "force_monitor_friction_hz": variants["friction"],
+            "force_monitor_observer_hz": variants["observer"],
             "python_binding_hz": binding_rate(core, state, python_iterations),
             "python_iterations": python_iterations,
             "target_native_hz": 100_000.0,
-            "meets_target": native["force_monitor_hz"] >= 100_000.0}
+            "meets_target": min(native["force_monitor_hz"], *variants.values()) >= 100_000.0}

@@ -19,11 +19,16 @@ DETECT_MS_MAX = 20.0
 STOP_MS_MAX = 100.0
 DIRECTION_ERROR_DEG_MAX = 10.0
 RETURN_ERROR_MM_MAX = 1.0
+COMPLIANT_FORCE_ERROR_PCT_MAX = 5.0     # issue 16: the estimate while complying
+RELEASE_RESIDUAL_N_MAX = 0.3            # and what is left of it after the release
+COMPLIANT_SETTLE_S = 0.1                # from this long after entering COMPLIANT
+RELEASE_SETTLE_S = 0.3                  # from this long after the load is gone
+MODE_COMPLIANT = 2                      # controller.mode (docs/controller.md)
 
 LEGS = range(1, 7)
 
 # the unit of each pass figure, by its name's suffix (names carry their unit)
-_UNITS = {"_pct": "%", "_ms": "ms", "_deg": "deg", "_mm": "mm"}
+_UNITS = {"_pct": "%", "_ms": "ms", "_deg": "deg", "_mm": "mm", "_N": "N"}
 
 
 def judged(figures: dict, limits: Mapping[str, float]) -> dict:
@@ -209,10 +214,43 @@ def platform_point(results: np.ndarray, point_P_m) -> np.ndarray:
     return pose[:, :3] + R @ np.asarray(point_P_m, dtype=float)
 
 
+def compliant_estimate(results: np.ndarray, force_off_s: float) -> dict:
+    """The force estimate while complying and after the release (issue 16).
+
+    ``compliant_force_error_pct``: mean of |F_est − F_true| / |F_true| over the COMPLIANT
+    samples from `COMPLIANT_SETTLE_S` after entering COMPLIANT until `force_off_s`, when
+    the load starts to leave (during its ramp to 0 the ratio has no meaning);
+    ``release_residual_N``: the largest |F_est| from `RELEASE_SETTLE_S` after the last
+    sample with a true force to the end of the run (NaN if the run ends before).
+    """
+    t = results["time"]
+    estimate = _columns(results, "controller.wrench_est", (1, 2, 3))
+    true = _columns(results, "plant.true_wrench", (1, 2, 3))
+    compliant = results["controller.mode"].astype(int) == MODE_COMPLIANT
+    if not compliant.any():
+        raise ValueError("compliant figures: the controller never entered COMPLIANT")
+    entered_s = float(t[np.flatnonzero(compliant)[0]])
+    window = compliant & (t >= entered_s + COMPLIANT_SETTLE_S - 1e-12) & (t < force_off_s)
+    true_N = np.linalg.norm(true, axis=1)
+    window &= true_N > 0.0
+    if not window.any():
+        raise ValueError(f"compliant figures: no COMPLIANT sample between "
+                         f"{entered_s + COMPLIANT_SETTLE_S} s and {force_off_s} s")
+    error = np.linalg.norm(estimate - true, axis=1)[window] / true_N[window]
+    gone_s = float(t[np.flatnonzero(true_N > 0.0)[-1]])
+    after = t >= gone_s + RELEASE_SETTLE_S - 1e-12
+    # NaN (a failed check) when the run ends before that: a shortened run
+    residual_N = float(np.max(np.linalg.norm(estimate[after], axis=1))) if after.any() \
+        else float("nan")
+    return {"compliant_force_error_pct": 100.0 * float(np.mean(error)),
+            "release_residual_N": residual_N}
+
+
 def comply(results: np.ndarray, force_on_s: float, force_off_s: float, force_N: list,
            point_P_m: list = (0.0, 0.0, 0.0)) -> dict:
     """Angle between the pushed point's motion while the force acts and the force, and the
-    platform's distance from its start pose at the end of the run (SPEC: comply_*).
+    platform's distance from its start pose at the end of the run (SPEC: comply_*), and the
+    estimate's figures of `compliant_estimate`.
 
     The pushed point is `point_P_m` in the platform frame (the scenario's ``ext_point``).
     """
@@ -229,9 +267,12 @@ def comply(results: np.ndarray, force_on_s: float, force_off_s: float, force_N: 
     direction_deg = float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
     return_mm = 1e3 * float(np.linalg.norm(position[-1] - position[start]))
     return judged({"direction_error_deg": direction_deg, "return_error_mm": return_mm,
-                   "moved_mm": 1e3 * float(np.linalg.norm(moved))},
+                   "moved_mm": 1e3 * float(np.linalg.norm(moved)),
+                   **compliant_estimate(results, force_off_s)},
                   {"direction_error_deg": DIRECTION_ERROR_DEG_MAX,
-                   "return_error_mm": RETURN_ERROR_MM_MAX})
+                   "return_error_mm": RETURN_ERROR_MM_MAX,
+                   "compliant_force_error_pct": COMPLIANT_FORCE_ERROR_PCT_MAX,
+                   "release_residual_N": RELEASE_RESIDUAL_N_MAX})
 
 
 FIGURES: dict[str, Callable[..., dict]] = {

@@ -17,6 +17,7 @@
 
 #include <stddef.h>
 
+#include "rss6/estimation.h"
 #include "rss6/impedance.h"
 #include "rss6/model.h"
 #include "rss6/monitor.h"
@@ -34,11 +35,15 @@ typedef struct rss6_setting_spec {
 } rss6_setting_spec;
 
 /* Length of the settings array (checked against the table at compile time). */
-#define RSS6_CASCADE_N_SETTINGS 115
+#define RSS6_CASCADE_N_SETTINGS 130
 
 /* The table, terminated by an entry with key NULL, and the array length. */
 const rss6_setting_spec *rss6_cascade_settings_table(void);
 int rss6_cascade_settings_count(void);
+
+/* controller.estimator.method */
+#define RSS6_ESTIMATOR_EXPECTED_TORQUES 0   /* w_e = G_u^T (u - tau_actual), the paper's */
+#define RSS6_ESTIMATOR_MOMENTUM_OBSERVER 1  /* the generalised-momentum observer's residual */
 
 /* The constant model of the cascade. */
 typedef struct rss6_cascade_config {
@@ -51,10 +56,14 @@ typedef struct rss6_cascade_config {
     double lead_s;                     /* trajectory lead */
     double deflection_rad_per_Nm;      /* goal offset per N m of drive torque (0: off) */
     double servo_integral_rate_per_s;  /* K_I / K_P of the servo's PI (0: P only) */
-    double drive_damping_Nms;          /* back-EMF plus viscous damping of the drive */
+    double emf_damping_Nms;            /* back-EMF damping of the drive (plus friction.viscous) */
     double recovery_tolerance_m;
     double recovery_tolerance_rad;
     double fk_tolerance_rad;           /* the measured pose closes the measured cranks to this */
+    rss6_drive_friction friction;      /* in the expected torques of the measured state */
+    int estimator;                     /* RSS6_ESTIMATOR_* */
+    double observer_gain_per_s;        /* momentum observer gain K */
+    int compliant_acceleration;        /* 1: measured M ydd in u while compliant/recovering */
     rss6_trajectory trajectory;
     rss6_impedance impedance;
     rss6_monitor monitor;
@@ -84,6 +93,9 @@ typedef struct rss6_cascade {
     double wrench[6];
     double cond;                    /* scaled G_u condition at the measured pose */
     double servo_integral_rad_s[6]; /* model of the servo's PI integral (feedforward part) */
+    rss6_momentum_observer observer;
+    double measured_rate[6];        /* last FK's pose rate G_u^-1 qd_a */
+    int measured_rate_valid;
     int filter_started;
     int measured_valid;             /* 0 until the first valid measurement (bus_ok, FK ok) */
 } rss6_cascade;
