@@ -2,12 +2,14 @@
 # including it twice is harmless) and instantiate one FMU with
 #
 #   include fmus/common/fmu.mk
-#   $(eval $(call c_fmu,Name,fmus/name,SOURCES,EXTRA_FLAGS,RESOURCES_DIR))
+#   $(eval $(call c_fmu,Name,fmus/name,SOURCES,EXTRA_FLAGS,RESOURCES_DIR,EXTRA_BINARIES))
 #
 # Name: the modelIdentifier (gives fmus/build/Name.fmu and its Name.so); fmus/name: the
 # folder with modelDescription.xml and the model's headers; SOURCES: the model's .c files
 # (the adaptor fmus/common/fmi2_cosim.c is added); EXTRA_FLAGS: extra -I/-D/-l flags
-# (optional); RESOURCES_DIR: a folder zipped as resources/ (optional).
+# (optional); RESOURCES_DIR: a folder zipped as resources/ (optional); EXTRA_BINARIES:
+# libraries the FMU carries beside its .so in binaries/linux64/ (optional; the .so finds
+# them through -Wl,-rpath,'$ORIGIN' in EXTRA_FLAGS).
 # -fvisibility=hidden: the binary exports only the fmi2* functions (their declarations in
 # fmi2Functions.h carry FMI2_Export = visibility default), so a host that loads several FMUs
 # RTLD_GLOBAL never binds one FMU's call to another's FMU_MODEL, fmu_log or rss6_* symbol.
@@ -25,10 +27,10 @@ $(FMU_BUILD)/$(1)/binaries/linux64/$(1).so: $(3) $(FMU_COMMON_DEPS) $(wildcard $
 	    -o $$@ $(3) $(FMU_COMMON_DIR)/fmi2_cosim.c -lm
 
 $(FMU_BUILD)/$(1).fmu: $(2)/modelDescription.xml $(FMU_BUILD)/$(1)/binaries/linux64/$(1).so \
-                       $(FMU_PACKAGER) $(if $(5),$(wildcard $(5)/*)) | $(STAMP)
+                       $(FMU_PACKAGER) $(if $(5),$(wildcard $(5)/*)) $(6) | $(STAMP)
 	$(PYTHON) $(FMU_PACKAGER) --model-description $(2)/modelDescription.xml \
 	    --binary $(FMU_BUILD)/$(1)/binaries/linux64/$(1).so \
-	    $(if $(5),--resources $(5)) --out $$@
+	    $(if $(5),--resources $(5)) $(foreach b,$(6),--extra-binary $(b)) --out $$@
 
 BUILD_TARGETS += $(FMU_BUILD)/$(1).fmu
 endef

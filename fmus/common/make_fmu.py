@@ -4,7 +4,10 @@ Usage (from the repository root, as the build.mk fragments call it)::
 
     python fmus/common/make_fmu.py --model-description fmus/trivial/modelDescription.xml \
         --binary fmus/build/Trivial/binaries/linux64/Trivial.so \
-        [--resources DIR] --out fmus/build/Trivial.fmu
+        [--resources DIR] [--extra-binary LIB ...] --out fmus/build/Trivial.fmu
+
+``--extra-binary`` adds a library the FMU's shared object loads (found beside it through
+its ``$ORIGIN`` run path), e.g. the MuJoCo plant's libmujoco.
 
 ``--platform x86_64-linux`` puts the binary where FMI 3.0 wants it. The shared object must
 be named after the ``modelIdentifier`` of the ``<CoSimulation>`` element; the script checks that and exits with a message otherwise.
@@ -43,7 +46,8 @@ def _add(archive: zipfile.ZipFile, source: Path, name: str) -> None:
 
 
 def package_fmu(model_description: Path, binary: Path, out: Path,
-                resources: Path | None = None, platform: str = "linux64") -> Path:
+                resources: Path | None = None, platform: str = "linux64",
+                extra_binaries: list[Path] = ()) -> Path:
     """Write the FMU archive ``out`` and return its path."""
     identifier = model_identifier(model_description)
     if binary.name != f"{identifier}.so":
@@ -56,6 +60,10 @@ def package_fmu(model_description: Path, binary: Path, out: Path,
     with zipfile.ZipFile(partial, "w") as archive:
         _add(archive, model_description, "modelDescription.xml")
         _add(archive, binary, f"binaries/{platform}/{binary.name}")
+        for library in extra_binaries:
+            if not library.is_file():
+                raise FmuPackagingError(f"{library}: library not found")
+            _add(archive, library, f"binaries/{platform}/{library.name}")
         if resources is not None:
             for path in sorted(p for p in resources.rglob("*") if p.is_file()):
                 _add(archive, path, f"resources/{path.relative_to(resources).as_posix()}")
@@ -68,13 +76,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--model-description", type=Path, required=True)
     parser.add_argument("--binary", type=Path, required=True)
     parser.add_argument("--resources", type=Path)
+    parser.add_argument("--extra-binary", type=Path, action="append", default=[])
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--platform", default="linux64",
                         help="binaries/ folder: linux64 (FMI 2.0) or x86_64-linux (FMI 3.0)")
     args = parser.parse_args(argv)
     try:
         package_fmu(args.model_description, args.binary, args.out, args.resources,
-                    args.platform)
+                    args.platform, args.extra_binary)
     except FmuPackagingError as error:
         print(f"make_fmu: {error}", file=sys.stderr)
         return 1
