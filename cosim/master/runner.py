@@ -5,6 +5,7 @@ layout: ``summary.json``, ``results.csv``, ``results.npy`` and ``*.png`` plots.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import sys
@@ -217,7 +218,8 @@ def _shortened(scenario: Scenario) -> bool:
 def run_scenario(scenario: str | Path, out_dir: Path | None = None,
                  sets: Mapping[str, str] | None = None, swaps: Mapping[str, Path] | None = None,
                  progress: bool | Callable[[int, int], None] = False,
-                 hardware: str | None = None) -> dict:
+                 hardware: str | None = None, record: Sequence[str] = (),
+                 record_interval_s: float | None = None) -> dict:
     """Run the scenario file `scenario` and return its summary.
 
     Parameters
@@ -229,6 +231,8 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
     progress : draw a progress bar on stderr (True), or call ``progress(tick, stop_tick)``
     hardware : a serial device or pty path: the bus in serial mode there, the plant behind
         it (`cosim.hardware`: a lock-step virtual robot started on it if nothing is there)
+    record : signals recorded besides the scenario's own (e.g. for comparing two plants)
+    record_interval_s : the recording interval instead of the scenario's
 
     Raises
     ------
@@ -240,7 +244,12 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
         A component failed mid-run; results so far are written (``results_path``), to
         `out_dir` or, without one, to a fresh temporary folder.
     """
-    loaded = full = apply_overrides(load_scenario(scenario), sets, swaps)
+    loaded = apply_overrides(load_scenario(scenario), sets, swaps)
+    if record or record_interval_s is not None:
+        loaded = dataclasses.replace(
+            loaded, record=list(dict.fromkeys([*loaded.record, *record])),
+            record_interval_s=record_interval_s or loaded.record_interval_s)
+    full = loaded
     system = full_system = read_ssd(loaded.system)
     if hardware is not None:
         from cosim import hardware as wire

@@ -51,9 +51,9 @@ NOT_OVERRIDABLE = ("servo.ids", "servo.zero_offset_ticks", "servo.direction",
 TIMESTEP_S = 0.001
 CONNECT_SOLREF = (0.002, 1.0)
 CONNECT_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
-# collision shapes (contact with the obstacle only): platform disc, crank and rod capsules
-PLATFORM_THICKNESS_M = 0.006
-LINK_RADIUS_M = 0.006
+# contact with the obstacle: small spheres at the Exudyn plant's 19 contact probes (platform
+# centre and anchors, crank tips, rod midpoints), so both plants touch it at the same points
+PROBE_RADIUS_M = 0.001
 
 
 def _fmt(values) -> str:
@@ -84,7 +84,7 @@ def mjcf(robot) -> str:
              '  <compiler angle="radian" autolimits="true"/>',
              f'  <option timestep="{TIMESTEP_S!r}" integrator="implicitfast" gravity="{_fmt(gravity)}"'
              ' solver="Newton" iterations="50" tolerance="1e-12" ls_iterations="20">',
-             '    <flag energy="disable"/>',
+             '    <flag energy="disable" refsafe="disable"/>',
              '  </option>',
              '  <default>',
              f'    <geom contype="1" conaffinity="0" condim="1" density="0"/>',
@@ -103,23 +103,24 @@ def mjcf(robot) -> str:
             f'      <joint name="crank{n}" type="hinge" axis="0 -1 0" ref="{float(q_home[6 + 3 * leg])!r}"'
             f' armature="{float(motor.reflected_inertia_kgm2)!r}"/>',
             f'      <inertial pos="{_fmt(crank_com)}" mass="{float(crank_mass)!r}" diaginertia="{_fmt(np.diag(crank_inertia))}"/>',
-            f'      <geom name="crank{n}" type="capsule" fromto="0 0 0 {l1!r} 0 0" size="{LINK_RADIUS_M!r}"/>',
+            f'      <geom name="crank{n}_tip" type="sphere" pos="{l1!r} 0 0" size="{PROBE_RADIUS_M!r}"/>',
             f'      <body name="rod{n}" pos="{l1!r} 0 0" quat="{_fmt(_quat(rod_relative))}">',
             f'        <joint name="rod{n}" type="ball"/>',
             f'        <inertial pos="{_fmt(rod_com)}" mass="{float(rod_mass)!r}" diaginertia="{_fmt(np.diag(rod_inertia))}"/>',
-            f'        <geom name="rod{n}" type="capsule" fromto="0 0 0 {l2!r} 0 0" size="{LINK_RADIUS_M!r}"/>',
+            f'        <geom name="rod{n}_middle" type="sphere" pos="{l2 / 2!r} 0 0" size="{PROBE_RADIUS_M!r}"/>',
             f'        <site name="rod{n}_end" pos="{l2!r} 0 0"/>',
             '      </body>',
             '    </body>']
     mass, com, inertia = inertias[0]
     full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
-    radius = float(robot["geometry.platform_anchor_radius"])
     lines += [f'    <body name="platform" pos="{_fmt(origins[0])}" quat="{_fmt(_quat(rotations[0]))}">',
               '      <freejoint name="platform"/>',
               f'      <inertial pos="{_fmt(com)}" mass="{float(mass)!r}" fullinertia="{_fmt(full)}"/>',
-              f'      <geom name="platform" type="cylinder" size="{radius!r} {PLATFORM_THICKNESS_M / 2!r}"/>']
+              f'      <geom name="platform_centre" type="sphere" size="{PROBE_RADIUS_M!r}"/>']
     for leg in range(N_LEGS):
-        lines.append(f'      <site name="anchor{leg + 1}" pos="{_fmt(robot.platform_anchors_P[leg])}"/>')
+        anchor = _fmt(robot.platform_anchors_P[leg])
+        lines += [f'      <site name="anchor{leg + 1}" pos="{anchor}"/>',
+                  f'      <geom name="anchor{leg + 1}" type="sphere" pos="{anchor}" size="{PROBE_RADIUS_M!r}"/>']
     lines += ['    </body>', '  </worldbody>', '  <equality>']
     for leg in range(N_LEGS):
         lines.append(f'    <connect name="loop{leg + 1}" site1="rod{leg + 1}_end" site2="anchor{leg + 1}"'
@@ -226,6 +227,7 @@ def c_header(robot, starts, guid: str) -> str:
             f"static const double PM_HOME_CRANK_RAD[6] = {_c_array(q_home[6::3])};",
             f"#define PM_CRANK_LENGTH_M {float(robot['geometry.crank_length'])!r}",
             f"#define PM_ROD_LENGTH_M {float(robot['geometry.rod_length'])!r}",
+            f"#define PM_PROBE_RADIUS_M {PROBE_RADIUS_M!r}",
             f"static const double PM_CRANK_LIMITS_RAD[2] = "
             f"{_c_array(np.radians(robot['limits.crank_angle_deg']))};",
             "", "#endif", ""]

@@ -329,18 +329,23 @@ static int set_obstacle(PlantData *p, char *message, size_t size)
     if (geom < 0) {
         return -1;
     }
+    /* the obstacle shrunk by the probes' radius: a probe sphere touches it where the
+     * Exudyn plant's probe point touches the obstacle as given */
     mju_copy3(m->geom_pos + 3 * geom, p->obstacle_point);
     if (p->obstacle_kind == 1) {
-        double norm = mju_norm3(p->obstacle_normal);
+        double norm = mju_norm3(p->obstacle_normal), normal[3];
         if (!(norm > 0.0)) {
             snprintf(message, size, "obstacle normal: must be a nonzero vector");
             return -1;
         }
-        mju_quatZ2Vec(m->geom_quat + 4 * geom, p->obstacle_normal);
+        mju_scl3(normal, p->obstacle_normal, 1.0 / norm);
+        mju_quatZ2Vec(m->geom_quat + 4 * geom, normal);
+        mju_addToScl3(m->geom_pos + 3 * geom, normal, -PM_PROBE_RADIUS_M);
     } else {
-        double r = p->obstacle_radius;
+        double r = p->obstacle_radius - PM_PROBE_RADIUS_M;
         if (!(r > 0.0)) {
-            snprintf(message, size, "obstacle radius: must be positive, got %g", r);
+            snprintf(message, size, "obstacle radius: must exceed the contact probes' radius "
+                     "%g m, got %g", PM_PROBE_RADIUS_M, p->obstacle_radius);
             return -1;
         }
         m->geom_size[3 * geom] = r;
@@ -525,7 +530,8 @@ static void new_state_outputs(PlantData *p)
     mju_copy3(p->twist + 3, omega);
     mju_copy3(p->applied_wrench, p->ext_force);
     mju_copy3(p->applied_wrench + 3, p->ext_torque);
-    /* the obstacle's contact force on the robot over the last step, and its centre */
+    /* the obstacle's contact force on the robot over the last step, and the force-weighted
+     * centre of the touching probes */
     double total[3] = {0.0, 0.0, 0.0}, weighted[3] = {0.0, 0.0, 0.0}, weight = 0.0;
     for (int k = 0; k < d->ncon; ++k) {
         const mjContact *contact = d->contact + k;
@@ -541,8 +547,9 @@ static void new_state_outputs(PlantData *p)
             mju_scl3(force, force, -1.0);
         }
         mju_addTo3(total, force);
-        double magnitude = mju_norm3(force);
-        mju_addToScl3(weighted, contact->pos, magnitude);
+        double magnitude = mju_norm3(force);   /* at the probe's centre, as the Exudyn plant */
+        int probe = contact->geom[robot_is_first ? 0 : 1];
+        mju_addToScl3(weighted, d->geom_xpos + 3 * probe, magnitude);
         weight += magnitude;
     }
     mju_copy3(p->contact_force, total);
@@ -632,7 +639,8 @@ static void truth_outputs(PlantData *p)
         if (robot == 0) {
             mju_scl3(force, force, -1.0);
         }
-        mj_applyFT(m, d, force, zero, contact->pos, m->geom_bodyid[contact->geom[robot]], f);
+        int probe = contact->geom[robot];   /* frictionless: the force passes its centre */
+        mj_applyFT(m, d, force, zero, d->geom_xpos + 3 * probe, m->geom_bodyid[probe], f);
     }
     double w_platform[6];
     mju_copy(w_platform, f + p->platform_dof, 6);
@@ -954,15 +962,21 @@ static int substep(PlantData *p, double t, double h, char *message, size_t size)
     read_cranks(p, present);
     mx64_pid_update(&p->servo, t, p->goal, present);
     mx64_linear_drive(&p->servo, p->crank_rate, p->drive_offset, p->drive_damping);
+    /* The drive's damping d backward Euler, in the constraint solve too: with h*d added to
+     * the hinge's armature and -d*w applied, (M + h D) a = f - D w is M a = f - D w_new.
+     * (MuJoCo's own joint damping is implicit only after the constraint solve, which opens
+     * the loops by some 1e-6 m when the damping is stiff.) */
     for (int leg = 0; leg < N_LEGS; ++leg) {
-        m->dof_damping[p->crank_dof[leg]] = p->drive_damping[leg];   /* implicit in implicitfast */
+        m->dof_armature[p->crank_dof[leg]] = p->servo.c.reflected_inertia_kgm2
+                                             + h * p->drive_damping[leg];
         rate_before[leg] = p->crank_rate[leg];
     }
     m->opt.timestep = h;
     mj_step1(m, d);
     mju_zero(d->qfrc_applied, m->nv);
     for (int leg = 0; leg < N_LEGS; ++leg) {
-        d->qfrc_applied[p->crank_dof[leg]] = p->drive_offset[leg];
+        d->qfrc_applied[p->crank_dof[leg]] = p->drive_offset[leg]
+                                             - p->drive_damping[leg] * rate_before[leg];
     }
     if (has_scenario_load(p)) {
         double force[3], moment[3], point[3];
