@@ -1086,18 +1086,26 @@ static const Slot INTEGER_SLOTS[] = {
     SLOT(PM_VR_DXL_CURRENT, 6, current_register, 2, 0),
 };
 
-static const Slot *find_slot(const Slot *slots, size_t n, fmi2ValueReference vr, int *index)
+#define N_SLOTS(a) (sizeof(a) / sizeof((a)[0]))
+
+/* the address of a value reference's element in the data block (NULL: no such variable) */
+static char *element(const Slot *slots, size_t n, const void *data, fmi2ValueReference vr,
+                     size_t item_size, const Slot **found)
 {
     for (size_t k = 0; k < n; ++k) {
         if (vr >= slots[k].first && vr < slots[k].first + (fmi2ValueReference)slots[k].count) {
-            *index = (int)(vr - slots[k].first);
-            return &slots[k];
+            *found = &slots[k];
+            return (char *)data + slots[k].offset + (vr - slots[k].first) * item_size;
         }
     }
     return NULL;
 }
 
-#define N_SLOTS(a) (sizeof(a) / sizeof((a)[0]))
+/* outputs never, parameters only before stepping, inputs always */
+static int settable(const Slot *slot, FmuPhase phase)
+{
+    return slot->causality == 1 || (slot->causality == 0 && phase != FMU_PHASE_STEPPING);
+}
 
 /* the lazy outputs of the present state, if not yet computed (a MuJoCo error leaves them) */
 static void refresh_truth(PlantData *p)
@@ -1115,64 +1123,65 @@ static void refresh_truth(PlantData *p)
 
 static FmuAccess get_real(const void *data, fmi2ValueReference vr, fmi2Real *value)
 {
-    int index;
-    const Slot *slot = find_slot(REAL_SLOTS, N_SLOTS(REAL_SLOTS), vr, &index);
-    if (slot == NULL) {
+    const Slot *slot;
+    char *at = element(REAL_SLOTS, N_SLOTS(REAL_SLOTS), data, vr, sizeof(double), &slot);
+    if (at == NULL) {
         return FMU_ACCESS_UNKNOWN_VR;
     }
     if (slot->lazy) {
         refresh_truth((PlantData *)data);   /* fills the instance's own data block */
     }
-    *value = ((const double *)((const char *)data + slot->offset))[index];
+    *value = *(const double *)at;
     return FMU_ACCESS_OK;
 }
 
+/* An input is taken as it is and checked by the next fmi2DoStep (fmi2Discard, named); the
+ * present state's truth is made first, with the inputs it had. */
 static FmuAccess set_real(void *data, fmi2ValueReference vr, fmi2Real value, FmuPhase phase)
 {
-    int index;
-    const Slot *slot = find_slot(REAL_SLOTS, N_SLOTS(REAL_SLOTS), vr, &index);
-    if (slot == NULL) {
+    const Slot *slot;
+    char *at = element(REAL_SLOTS, N_SLOTS(REAL_SLOTS), data, vr, sizeof(double), &slot);
+    if (at == NULL) {
         return FMU_ACCESS_UNKNOWN_VR;
     }
-    if (slot->causality == 2 || (slot->causality == 0 && phase == FMU_PHASE_STEPPING)) {
+    if (!settable(slot, phase)) {
         return FMU_ACCESS_NOT_SETTABLE;
     }
     if (slot->causality == 0 && !isfinite(value)) {
         return FMU_ACCESS_BAD_VALUE;
     }
-    /* an input is taken as it is and checked by the next fmi2DoStep (fmi2Discard, named) */
     if (slot->causality == 1) {
-        refresh_truth(data);   /* the present state's truth keeps the inputs it had */
+        refresh_truth(data);
     }
-    ((double *)((char *)data + slot->offset))[index] = value;
+    *(double *)at = value;
     return FMU_ACCESS_OK;
 }
 
 static FmuAccess get_integer(const void *data, fmi2ValueReference vr, fmi2Integer *value)
 {
-    int index;
-    const Slot *slot = find_slot(INTEGER_SLOTS, N_SLOTS(INTEGER_SLOTS), vr, &index);
-    if (slot == NULL) {
+    const Slot *slot;
+    char *at = element(INTEGER_SLOTS, N_SLOTS(INTEGER_SLOTS), data, vr, sizeof(fmi2Integer), &slot);
+    if (at == NULL) {
         return FMU_ACCESS_UNKNOWN_VR;
     }
-    *value = ((const fmi2Integer *)((const char *)data + slot->offset))[index];
+    *value = *(const fmi2Integer *)at;
     return FMU_ACCESS_OK;
 }
 
 static FmuAccess set_integer(void *data, fmi2ValueReference vr, fmi2Integer value, FmuPhase phase)
 {
-    int index;
-    const Slot *slot = find_slot(INTEGER_SLOTS, N_SLOTS(INTEGER_SLOTS), vr, &index);
-    if (slot == NULL) {
+    const Slot *slot;
+    char *at = element(INTEGER_SLOTS, N_SLOTS(INTEGER_SLOTS), data, vr, sizeof(fmi2Integer), &slot);
+    if (at == NULL) {
         return FMU_ACCESS_UNKNOWN_VR;
     }
-    if (slot->causality == 2 || (slot->causality == 0 && phase == FMU_PHASE_STEPPING)) {
+    if (!settable(slot, phase)) {
         return FMU_ACCESS_NOT_SETTABLE;
     }
-    if (vr == PM_VR_EXT_BODY) {
-        refresh_truth(data);   /* the present state's truth keeps the inputs it had */
+    if (slot->causality == 1) {
+        refresh_truth(data);
     }
-    ((fmi2Integer *)((char *)data + slot->offset))[index] = value;
+    *(fmi2Integer *)at = value;
     return FMU_ACCESS_OK;
 }
 
