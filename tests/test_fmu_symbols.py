@@ -13,7 +13,7 @@ import pytest
 
 from rss6.paths import FMU_BUILD_DIR
 
-C_FMUS = ("Trivial", "DynamixelBus", "CascadeController")
+C_FMUS = ("Trivial", "DynamixelBus", "CascadeController", "Rss6PlantMuJoCo")
 
 
 def binary(name):

@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import uuid
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -31,8 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "common"))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "plant"))
 
 from controller.core import ControllerCore  # noqa: E402  (build time only: the home pose)
-from fmi2_model_description import (element_names, model_description as document,  # noqa: E402
-                                    scalar_variable)
+from fmi2_model_description import (document_guid, element_names,  # noqa: E402
+                                    model_description as document, scalar_variable)
 from models import mx64  # noqa: E402
 from models.params import N_LEGS, SCHEMA, load_robot  # noqa: E402
 from models.plant import body_frames, body_inertias  # noqa: E402
@@ -172,9 +171,9 @@ def model_variables(robot, starts):
     return variables, outputs, units
 
 
-def model_description(robot, starts, guid: str) -> str:
+def model_description(robot, starts) -> str:
     variables, outputs, units = model_variables(robot, starts)
-    return document(MODEL_NAME, guid,
+    return document(MODEL_NAME,
                     "6-RSS parallel manipulator with six Dynamixel MX-64T servos: MuJoCo multibody "
                     "plant (C), servo PID on registers, external wrenches, obstacle contact",
                     "fmus/plant_mujoco/generate.py", TIMESTEP_S, units, variables, outputs)
@@ -240,11 +239,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     robot = load_robot()
     starts = start_values(robot)
-    unversioned = model_description(robot, starts, "GUID") + mjcf(robot)
-    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, unversioned)) + "}"
+    xml = model_description(robot, starts)
     (args.out / "resources").mkdir(parents=True, exist_ok=True)
-    (args.out / "modelDescription.xml").write_text(model_description(robot, starts, guid))
-    (args.out / "plant_mujoco_generated.h").write_text(c_header(robot, starts, guid))
+    (args.out / "modelDescription.xml").write_text(xml)
+    (args.out / "plant_mujoco_generated.h").write_text(c_header(robot, starts, document_guid(xml)))
     (args.out / "resources" / MJCF_NAME).write_text(mjcf(robot))
     return 0
 
