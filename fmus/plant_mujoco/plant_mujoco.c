@@ -62,7 +62,7 @@ typedef struct {
     double crank_rate[N_LEGS], drive_offset[N_LEGS], drive_damping[N_LEGS], crank_accel[N_LEGS];
     double noise_A[N_LEGS];
     unsigned long long noise_state;
-    double time_s;
+    double time_s, model_timestep_s; /* the MJCF's time step: the longest substep */
     int warnings_seen;
     char failure[2 * MESSAGE_SIZE]; /* non-empty: every later step is refused */
 } PlantData;
@@ -865,6 +865,7 @@ static fmi2Status initialise(PlantData *p, const FmuEnv *env, char *message, siz
     if (find_ids(p, message, size) != 0) {
         return fmi2Error;
     }
+    p->model_timestep_s = p->m->opt.timestep;
     mx64_params servo = servo_params(v);
     memset(&p->servo, 0, sizeof p->servo);
     mx64_constants_init(&p->servo.c, &servo);
@@ -1026,8 +1027,14 @@ static fmi2Status do_step(void *data, fmi2Real t, fmi2Real h, const FmuEnv *env)
         return fmi2Error;
     }
     mujoco_jump = &jump;
-    double sub = h / p->substeps;
-    for (int k = 0; k < p->substeps; ++k) {
+    /* substeps per communication step, and at least one per model time step (1 ms: the
+     * step the soft constraints are tuned for; 2 ms steps diverge within 0.1 s) */
+    int steps = p->substeps;
+    if (h / steps > p->model_timestep_s * (1.0 + 1e-9)) {
+        steps = (int)ceil(h / p->model_timestep_s - 1e-9);
+    }
+    double sub = h / steps;
+    for (int k = 0; k < steps; ++k) {
         if (substep(p, t + k * sub, sub, message, sizeof message) != 0) {
             mujoco_jump = NULL;
             snprintf(p->failure, sizeof p->failure, "%s", message);
