@@ -12,8 +12,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from cosim.contracts import check_contract
-from cosim.slave import FmuSlave
+from cosim.master.contracts import check_contract
+from cosim.master.slave import FmuSlave
 from models import mx64
 from models.params import load_robot
 from models.plant import Rss6PlantSim

@@ -2,8 +2,9 @@
  * Rss6PlantMuJoCo.fmu: the 6-RSS plant on MuJoCo's C API, on the shared FMI 2.0 adaptor.
  *
  * The robot is resources/rss6_robot.xml (generated from models/robot.toml by generate.py):
- * cranks on hinges, rods on ball joints, the platform free, six connect equalities closing
- * the loops. The six MX-64T servos are models/mx64_servo.c (the Python plant's ServoBank in
+ * cranks on hinges, rods on universal joints (swing about the motor axis, then tilt about the
+ * rod's z: the rod's idle spin is left out), the platform free, six connect equalities
+ * closing the loops. The six MX-64T servos are models/mx64_servo.c (the Python plant's ServoBank in
  * C): each substep the PID's voltage gives the drive torque a - d*w, a as an applied joint
  * force and d as the hinge's damping, which implicitfast integrates implicitly. External
  * wrenches go in through mj_applyFT, the obstacle is a MuJoCo geom with contact. Variables,
@@ -56,7 +57,8 @@ typedef struct {
     mjModel *m;
     mjData *d;
     mx64_bank servo;
-    int crank_qpos[N_LEGS], crank_dof[N_LEGS], rod_qpos[N_LEGS], rod_dof[N_LEGS];
+    int crank_qpos[N_LEGS], crank_dof[N_LEGS], rod_joint[N_LEGS], rod_qpos[N_LEGS],
+        rod_dof[N_LEGS];
     int platform_qpos, platform_dof, body_id[N_EXT_BODIES], rod_end_site[N_LEGS],
         anchor_site[N_LEGS], robot_geom_first, robot_geom_last;
     double crank_rate[N_LEGS], drive_offset[N_LEGS], drive_damping[N_LEGS], crank_accel[N_LEGS];
@@ -455,14 +457,24 @@ static int start_configuration(PlantData *p, char *message, size_t size)
             rod[3 * i + 1] = side[i];
             rod[3 * i + 2] = normal[i];
         }
-        /* ball quaternion: (crank * body_quat)^T * rod */
+        /* the universal joint's angles: Q = (crank * body_quat)^T * rod = R(a, swing) R(z, tilt)
+         * with a (the motor axis in the rod's frame, normal to z), so Q z = R(a, swing) z */
         int rod_body = p->body_id[BODY_FIRST_ROD + leg];
         mju_copy4(reference, p->m->body_quat + 4 * rod_body);
         mju_quat2Mat(body_ref, reference);
-        double parent[9];
+        double parent[9], qz[3], axis[3], az[3], z[3] = {0.0, 0.0, 1.0}, swing_quat[4], swing[9],
+               tilt[9];
         mju_mulMatMat(parent, crank, body_ref, 3, 3, 3);
         mju_mulMatTMat(relative, parent, rod, 3, 3, 3);
-        mju_mat2Quat(d->qpos + p->rod_qpos[leg], relative);
+        mju_copy3(axis, p->m->jnt_axis + 3 * p->rod_joint[leg]);
+        column(relative, 2, qz);
+        mju_cross(az, axis, z);
+        double swing_rad = atan2(mju_dot3(qz, az), mju_dot3(qz, z));
+        mju_axisAngle2Quat(swing_quat, axis, swing_rad);
+        mju_quat2Mat(swing, swing_quat);
+        mju_mulMatTMat(tilt, swing, relative, 3, 3, 3);
+        d->qpos[p->rod_qpos[leg]] = swing_rad;
+        d->qpos[p->rod_qpos[leg] + 1] = atan2(tilt[3], tilt[0]);
     }
     mju_zero(d->qvel, p->m->nv);
     return 0;
@@ -593,8 +605,7 @@ static int has_scenario_load(const PlantData *p)
 /* true_wrench: the scenario load and the contact forces as the generalised force
  * conjugate to y' = [x', rpy'], through MuJoCo's Jacobians: with the connect Jacobian
  * A = [A_p A_r] (platform dofs, the legs' dofs), the legs' velocities for a platform
- * velocity are -A_r^T (A_r A_r^T)^-1 A_p qp' (block-diagonal per leg; a rod's spin is in
- * A_r's null space and carries no load), so w_qp = f_p - A_p^T (A_r A_r^T)^-1 A_r f_r, and
+ * velocity are -A_r^T (A_r A_r^T)^-1 A_p qp' (block-diagonal per leg, 3x3), so w_qp = f_p - A_p^T (A_r A_r^T)^-1 A_r f_r, and
  * w = [w_lin; E^T R w_ang] (the free joint's angular velocity is local). Also the loop
  * closure error: the largest connect mismatch. */
 static void truth_outputs(PlantData *p)
@@ -648,10 +659,10 @@ static void truth_outputs(PlantData *p)
         /* A rows of this leg: rod end minus anchor; legs' columns: crank hinge + ball */
         mj_jacSite(m, d, jac_a, NULL, p->rod_end_site[leg]);
         mj_jacSite(m, d, jac_b, NULL, p->anchor_site[leg]);
-        int cols[4] = {p->crank_dof[leg], p->rod_dof[leg], p->rod_dof[leg] + 1, p->rod_dof[leg] + 2};
-        double ar[3][4], ap[3][6], gram[9], rhs[3], lambda[3];
+        int cols[3] = {p->crank_dof[leg], p->rod_dof[leg], p->rod_dof[leg] + 1};
+        double ar[3][3], ap[3][6], gram[9], rhs[3], lambda[3];
         for (int i = 0; i < 3; ++i) {
-            for (int j = 0; j < 4; ++j) {
+            for (int j = 0; j < 3; ++j) {
                 ar[i][j] = jac_a[i * nv + cols[j]] - jac_b[i * nv + cols[j]];
             }
             for (int j = 0; j < 6; ++j) {
@@ -660,12 +671,12 @@ static void truth_outputs(PlantData *p)
         }
         for (int i = 0; i < 3; ++i) {
             rhs[i] = 0.0;
-            for (int j = 0; j < 4; ++j) {
+            for (int j = 0; j < 3; ++j) {
                 rhs[i] += ar[i][j] * f[cols[j]];
             }
             for (int k = 0; k < 3; ++k) {
                 gram[3 * i + k] = 0.0;
-                for (int j = 0; j < 4; ++j) {
+                for (int j = 0; j < 3; ++j) {
                     gram[3 * i + k] += ar[i][j] * ar[k][j];
                 }
             }
@@ -796,7 +807,8 @@ static int find_ids(PlantData *p, char *message, size_t size)
     p->platform_dof = m->jnt_dofadr[joint];
     for (int leg = 0; leg < N_LEGS; ++leg) {
         int ids[6];
-        const char *patterns[6] = {"crank%d", "rod%d", "crank%d", "rod%d", "rod%d_end", "anchor%d"};
+        const char *patterns[6] = {"crank%d", "rod%d", "crank%d", "rod%d_swing", "rod%d_end",
+                                   "anchor%d"};
         const int types[6] = {mjOBJ_BODY, mjOBJ_BODY, mjOBJ_JOINT, mjOBJ_JOINT, mjOBJ_SITE, mjOBJ_SITE};
         for (int k = 0; k < 6; ++k) {
             snprintf(name, sizeof name, patterns[k], leg + 1);
@@ -808,6 +820,7 @@ static int find_ids(PlantData *p, char *message, size_t size)
         p->body_id[BODY_FIRST_ROD + leg] = ids[1];
         p->crank_qpos[leg] = m->jnt_qposadr[ids[2]];
         p->crank_dof[leg] = m->jnt_dofadr[ids[2]];
+        p->rod_joint[leg] = ids[3];   /* swing; the tilt hinge follows it (qpos, dof + 1) */
         p->rod_qpos[leg] = m->jnt_qposadr[ids[3]];
         p->rod_dof[leg] = m->jnt_dofadr[ids[3]];
         p->rod_end_site[leg] = ids[4];
@@ -872,6 +885,9 @@ static fmi2Status initialise(PlantData *p, const FmuEnv *env, char *message, siz
     apply_inertias(p);
     if (set_obstacle(p, message, size) != 0) {
         return fmi2Error;
+    }
+    if (p->obstacle_kind == 0) {
+        p->m->opt.disableflags |= mjDSBL_CONTACT;   /* nothing to touch: skip collision */
     }
     mj_setConst(p->m, p->d);
     if (start_configuration(p, message, size) != 0) {
