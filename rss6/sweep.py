@@ -1,4 +1,4 @@
-"""`rss6 sweep STUDY.toml [--scheduler ADDRESS] [--workers N] [--out DIR]`.
+"""`rss6 sweep STUDY.toml [--scheduler ADDRESS] [--workers N] [--plant NAME] [--out DIR]`.
 
 Runs a study on Dask (a local cluster unless ``--scheduler`` names one), resuming in ``--out``
 if it already holds results, then writes ``results.csv``, ``report.json`` and the plots.
@@ -6,9 +6,12 @@ if it already holds results, then writes ``results.csv``, ``report.json`` and th
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
+
+from cosim.master.paths import PLANT_FMUS
 
 DEFAULT_OUT = Path("out") / "sweeps"
 
@@ -18,6 +21,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="run on this Dask scheduler (tcp://host:port) instead of a local "
                              "cluster")
+    parser.add_argument("--plant", choices=sorted(PLANT_FMUS),
+                        help="run the study on this plant (the study's plant = ... otherwise)")
     parser.add_argument("--workers", type=int, default=2, metavar="N",
                         help="workers of the local cluster (default 2; ignored with --scheduler)")
     parser.add_argument("--out", type=Path, metavar="DIR",
@@ -39,6 +44,8 @@ def run(args: argparse.Namespace) -> int:
     except StudyError as error:
         print(f"rss6 sweep: {error}", file=sys.stderr)
         return 2
+    if args.plant is not None:
+        study = dataclasses.replace(study, plant=args.plant)
     if args.workers < 1:
         print(f"rss6 sweep: --workers must be at least 1, got {args.workers}", file=sys.stderr)
         return 2

@@ -3,7 +3,9 @@ against fmpy's own SSP simulation.
 
 Figures:
 
-- ``realtime_factor``: simulated / wall time of `track_circle` (10 s; 2 s with ``--quick``).
+- ``realtime_factor``: simulated / wall time of `track_circle` (10 s; 2 s with ``--quick``),
+  on the plant ``--plant`` names (``exudyn``, the default, goal 2; ``mujoco``, goal 20; the
+  fmpy comparison runs on that plant too).
 - ``master_overhead_fraction``: share of that wall time outside the FMUs' doStep calls; it
   splits into ``fmu_exchange_fraction`` (inside the FMUs' get/set calls; per component
   ``exchange_<component>_fraction``) and ``master_own_fraction`` (the master's own Python).
@@ -26,11 +28,13 @@ from pathlib import Path
 
 from cosim.master.contracts import CONTRACTS
 from cosim.master.fmpy_ssp import simulate_like_fmpy, simulate_with_fmpy
-from cosim.master.paths import DEFAULT_SYSTEM, SCENARIO_DIR
+from cosim.master.paths import DEFAULT_SYSTEM, PLANT_FMUS, SCENARIO_DIR
 from cosim.master.runner import run_scenario
 from cosim.master.slave import FmuSlave
 from cosim.master.ssd import read_ssd
 from cosim.master.stubs import build_stub_fmu
+
+REALTIME_TARGET = {"exudyn": 2.0, "mujoco": 20.0}   # real-time factor goals per plant
 
 
 def _against_fmpy(stop_s: float, step_s: float, sources) -> tuple[float, float]:
@@ -78,8 +82,10 @@ def _exchange_calls_us(repeats: int) -> dict:
 
 def measure(args) -> dict:
     stop_s = 2.0 if args.quick else 10.0
+    plant = getattr(args, "plant", "exudyn")
+    plant_swap = {"plant": PLANT_FMUS[plant]} if plant != "exudyn" else {}
     summary = run_scenario(SCENARIO_DIR / "track_circle.toml",
-                           sets={"scenario.stop_time_s": str(stop_s)})
+                           sets={"scenario.stop_time_s": str(stop_s)}, swaps=plant_swap)
     figures = {
         "simulated_s": stop_s,
         "realtime_factor": summary["realtime_factor"],
@@ -94,13 +100,14 @@ def measure(args) -> dict:
     for name, seconds in summary["exchange_wall_time_s"].items():
         figures[f"exchange_{name}_fraction"] = seconds / summary["wall_time_s"]
     figures.update(_exchange_calls_us(2000 if args.quick else 20000))
-    figures["realtime_factor_target_met"] = summary["realtime_factor"] >= 2.0
+    figures["realtime_factor_target_met"] = summary["realtime_factor"] >= REALTIME_TARGET[plant]
     figures["master_overhead_target_met"] = summary["master_overhead_fraction"] <= 0.10
 
     with tempfile.TemporaryDirectory(prefix="rss6-bench-") as folder:
         stubs = {role: build_stub_fmu(role, Path(folder)) for role in CONTRACTS}
-        for label, sources, step_s in (("", {}, 0.002),
-                                       ("_stub_controller", {"controller": stubs["controller"]},
+        for label, sources, step_s in (("", plant_swap, 0.002),
+                                       ("_stub_controller", {**plant_swap,
+                                                             "controller": stubs["controller"]},
                                         0.002),
                                        ("_stubs", stubs, 0.001)):
             ours_wall_s, fmpy_wall_s = _against_fmpy(stop_s, step_s, sources)

@@ -1,4 +1,5 @@
-"""`rss6 bench plant`: cost of a 1 ms plant step through Rss6Plant.fmu and standalone.
+"""`rss6 bench plant`: cost of a 1 ms plant step through Rss6Plant.fmu and standalone, and
+through Rss6PlantMuJoCo.fmu (``mujoco_dostep_us``, ``mujoco_realtime_factor``, goal 50).
 
 Both runs drive the same motion: the paper's circle (x = 0.025 sin 2t, y = 0.025 cos 2t
 about the home pose) as goal ticks from the controller core's IK, precomputed so that only
@@ -17,19 +18,21 @@ from __future__ import annotations
 
 import os
 import time
+from pathlib import Path
 
 import numpy as np
 from controller.core import ControllerCore
+from cosim.master.paths import PLANT_FMUS
 from cosim.master.slave import FmuSlave
 from models import mx64
 from models.params import load_robot
 from models.plant import Rss6PlantSim, rpy_rate_matrix
-from rss6.paths import FMU_BUILD_DIR
 
 STEP_S = 1e-3
 CIRCLE_RATE_RAD_S = 2.0
 REPEATS = 3                 # interleaved FMU / standalone runs; the fastest of each is reported
-FMU_PATH = FMU_BUILD_DIR / "Rss6Plant.fmu"
+FMU_PATH = PLANT_FMUS["exudyn"]
+MUJOCO_REALTIME_TARGET = 50.0
 
 
 def circle_pose(home_pose: np.ndarray, t: float) -> np.ndarray:
@@ -43,7 +46,7 @@ def _rms_pct(measured: np.ndarray, expected: np.ndarray) -> float:
     return float(100.0 * np.sqrt(np.mean((measured - expected) ** 2)) / np.abs(expected).max())
 
 
-def run_fmu(goal_ticks: np.ndarray, read_truth: bool
+def run_fmu(goal_ticks: np.ndarray, read_truth: bool, fmu_path: Path = FMU_PATH
             ) -> tuple[float, float, dict[str, np.ndarray] | None]:
     """Wall and CPU time per step (s) of the FMU run, and its recorded truth if `read_truth`.
 
@@ -52,7 +55,7 @@ def run_fmu(goal_ticks: np.ndarray, read_truth: bool
     calls, ``cosim.master._fmi_calls``), not through fmpy's list-building convenience calls.
     """
     pose = circle_pose(load_robot().home_pose, 0.0)
-    slave = FmuSlave("bench", FMU_PATH)
+    slave = FmuSlave("bench", fmu_path)
     slave.setup(0.0, None, {f"start_pose[{k}]": float(pose[k - 1]) for k in range(1, 7)})
     slave.start()
     goals = slave.group([f"dxl_goal_position[{k}]" for k in range(1, 7)])
@@ -129,7 +132,10 @@ def measure(args) -> dict:
         for k in range(steps)])
     repeats = 1 if args.quick else REPEATS
     fmu_runs, truth_runs, standalone_runs, same_motion = [], [], [], True
+    mujoco_runs = []
     for _ in range(repeats):          # interleaved, so slow phases of other load hit all
+        mujoco_wall_s, mujoco_cpu_s, _ = run_fmu(goal_ticks, False, PLANT_FMUS["mujoco"])
+        mujoco_runs.append((mujoco_wall_s, mujoco_cpu_s))
         fmu_wall_s, fmu_run_cpu_s, _ = run_fmu(goal_ticks, read_truth=False)
         fmu_runs.append((fmu_wall_s, fmu_run_cpu_s))
         truth_wall_s, truth_cpu_s, truth = run_fmu(goal_ticks, read_truth=True)
@@ -142,6 +148,8 @@ def measure(args) -> dict:
     standalone_step_s, standalone_cpu_s = (min(column) for column in zip(*standalone_runs))
     ratio = fmu_step_s / standalone_step_s
     realtime_factor = STEP_S / fmu_step_s
+    mujoco_step_s, mujoco_step_cpu_s = (min(column) for column in zip(*mujoco_runs))
+    mujoco_truth = run_fmu(goal_ticks, True, PLANT_FMUS["mujoco"])[2]
     return {
         "steps": steps,
         "repeats": repeats,
@@ -164,4 +172,14 @@ def measure(args) -> dict:
         "load_average_1min": os.getloadavg()[0],
         "same_final_pose": same_motion,
         **{f"{key}_at_2rad_s": value for key, value in torque_mismatch(robot, truth).items()},
+        # Rss6PlantMuJoCo.fmu with the loop's traffic (as fmu_step_us), and the largest
+        # difference of its final platform position from the Exudyn plant's (truth runs)
+        "mujoco_dostep_us": mujoco_step_s * 1e6,
+        "mujoco_step_cpu_us": mujoco_step_cpu_s * 1e6,
+        "mujoco_realtime_factor": STEP_S / mujoco_step_s,
+        "mujoco_realtime_cpu_factor": STEP_S / mujoco_step_cpu_s,
+        "mujoco_realtime_target_met": STEP_S / mujoco_step_s >= MUJOCO_REALTIME_TARGET,
+        "mujoco_speedup_vs_exudyn_fmu": fmu_step_s / mujoco_step_s,
+        "mujoco_final_pose_diff_m": float(np.abs(mujoco_truth["pose"][-1, :3]
+                                                 - truth["pose"][-1, :3]).max()),
     }

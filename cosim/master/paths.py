@@ -1,13 +1,16 @@
-"""Where the scenarios and their references live."""
+"""Where the scenarios and their references live, and the plant FMUs by name."""
 from __future__ import annotations
 
 from pathlib import Path
 
-from rss6.paths import REPO_ROOT
+from rss6.paths import FMU_BUILD_DIR, REPO_ROOT
 
 SCENARIO_DIR = REPO_ROOT / "scenarios"
 REFERENCE_DIR = SCENARIO_DIR / "references"
 DEFAULT_SYSTEM = SCENARIO_DIR / "system.ssd"
+# the plant FMUs a run, a study or a bench can choose by name (docs/plant.md)
+PLANT_FMUS = {"exudyn": FMU_BUILD_DIR / "Rss6Plant.fmu",
+              "mujoco": FMU_BUILD_DIR / "Rss6PlantMuJoCo.fmu"}
 
 
 def resolve_scenario(name_or_path: str | Path) -> Path:

@@ -42,11 +42,13 @@ class Run:
 
 def run_fingerprint(study: Study, values: dict[str, Any]) -> str:
     """Hash of a run's values and of the study entries that give them meaning: scenario path,
-    runner, fixed sets, figures, and each parameter's targets and scaling. (Editing the
+    runner, fixed sets, figures, each parameter's targets and scaling, the chosen plant. (Editing the
     scenario file itself is not seen: use a new output folder then.)"""
     context = {"scenario": str(study.scenario), "runner": study.runner, "sets": study.sets,
                "figures": study.figures, "values": values,
                "targets": {p.name: [list(p.targets), p.scale] for p in study.parameters}}
+    if study.plant is not None:
+        context["plant"] = study.plant
     text = json.dumps(context, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
+from cosim.master.paths import PLANT_FMUS
 from models.params import load_robot
 
 from .design import ROBOT_OVERRIDES_SET, design_runs, run_sets
@@ -57,6 +58,8 @@ def check_scenario_targets(study: Study) -> dict[str, Path]:
     if not study.scenario.is_file():
         raise StudyError(f"{where}: study.scenario: no scenario file {study.scenario}")
     fmus = scenario_fmus(study.scenario)
+    if study.plant is not None:
+        fmus["plant"] = PLANT_FMUS[study.plant]
     try:
         variables = fmu_variables(fmus)
     except ValueError as error:

@@ -9,6 +9,7 @@ summary and the plots to draw. The format is documented in ``docs/sweeps.md``; i
     samples = 100                     # random draws per grid point (1 if nothing is drawn)
     seed = 8
     runner = "cosim.sweep.engine:run_scenario"   # the default: one co-simulation per run
+    plant = "mujoco"                  # optional: the plant FMU by name (rss6.paths.PLANT_FMUS)
 
     [parameters.crank_mass_scale]     # the key is the parameter's column in the table
     set = "robot.inertia.crank.mass"  # robot.<key>: the plant's true robot; else component.param
@@ -36,6 +37,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from models.params import ParameterError, load_robot
+from cosim.master.paths import PLANT_FMUS
 from rss6.paths import REPO_ROOT
 
 SCENARIO_DIR = REPO_ROOT / "scenarios"
@@ -133,6 +135,8 @@ class Study:
     prediction : str or None
         For stability studies: the figure column that holds the analysis's predicted outcome
         of each run, compared with the co-simulated one.
+    plant : str or None
+        The plant by name (``rss6.paths.PLANT_FMUS``) instead of the scenario system's.
     source : Path or None
         The file it was read from.
     """
@@ -147,6 +151,7 @@ class Study:
     sets: dict[str, str] = field(default_factory=dict)
     runner: str = DEFAULT_RUNNER
     prediction: str | None = None
+    plant: str | None = None
     source: Path | None = None
 
     @property
@@ -341,7 +346,7 @@ def parse_study(document: Mapping[str, Any], source: Path | None = None) -> Stud
         raise StudyError(f"{origin}: missing [study] table")
     where = f"{origin}: study"
     _check_unknown(head, ("name", "scenario", "description", "samples", "seed", "prediction",
-                          "runner"), where)
+                          "runner", "plant"), where)
     name = head.get("name", source.stem if source is not None else None)
     if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
         raise StudyError(f"{where}.name: must be letters, digits, '_' or '-', got {name!r}")
@@ -396,10 +401,13 @@ def parse_study(document: Mapping[str, Any], source: Path | None = None) -> Stud
         raise StudyError(f"{origin}: [sets] must map component.parameter to plain values")
     runner = head.get("runner", DEFAULT_RUNNER)
     resolve_runner(runner, f"{where}.runner")
+    plant = head.get("plant")
+    if plant is not None and plant not in PLANT_FMUS:
+        raise StudyError(f"{where}.plant: must be one of {sorted(PLANT_FMUS)}, got {plant!r}")
     return Study(name=name, scenario=scenario, parameters=parameters, figures=dict(figures),
                  plots=plots, samples=samples, seed=seed, runner=runner,
                  sets={key: str(value) for key, value in sets.items()},
-                 prediction=prediction, source=source)
+                 prediction=prediction, plant=plant, source=source)
 
 
 def load_study(path: str | Path) -> Study:
