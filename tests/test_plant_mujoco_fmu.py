@@ -266,3 +266,22 @@ def test_outside_hosts_run_it(tmp_path, tool, arguments):
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     lines = output.read_text().splitlines()
     assert len(lines) > 150 and "pose[3]" in lines[0]
+
+
+def test_the_hosts_mujoco_error_handlers_are_left_as_they_were(tmp_path):
+    """MuJoCo's error and warning handlers are process-wide (shared with, e.g., its Python
+    bindings in the same host): the FMU's are in place only inside its calls."""
+    folder = Path(extract(FMU_PATH, unzipdir=tmp_path / "unzip"))
+    library = ctypes.CDLL(str(folder / "binaries" / "linux64" / "libmujoco.so.4.0.0"))
+
+    def handlers():
+        return [ctypes.c_void_p.in_dll(library, name).value
+                for name in ("mju_user_error", "mju_user_warning")]
+
+    before = handlers()
+    instance = Instance(tmp_path / "instance")
+    for k in range(3):
+        instance.fmu.doStep(k * 1e-3, 1e-3)
+        instance.real("true_wrench", 6)            # the lazily computed outputs call MuJoCo too
+    instance.close()
+    assert handlers() == before

@@ -87,6 +87,28 @@ static void mujoco_warning(const char *message)
     snprintf(mujoco_message, sizeof mujoco_message, "%s", message);
 }
 
+/* MuJoCo's handlers are process-wide (and shared with any other user of the same
+ * libmujoco in the process, e.g. its Python bindings): they are ours only inside an FMI
+ * call that runs MuJoCo, and the previous ones are back when it returns. */
+static void (*previous_error)(const char *);
+static void (*previous_warning)(const char *);
+
+static void catch_mujoco(jmp_buf *jump)
+{
+    previous_error = mju_user_error;
+    previous_warning = mju_user_warning;
+    mju_user_error = mujoco_error;
+    mju_user_warning = mujoco_warning;
+    mujoco_jump = jump;
+}
+
+static void release_mujoco(void)
+{
+    mujoco_jump = NULL;
+    mju_user_error = previous_error;
+    mju_user_warning = previous_warning;
+}
+
 /* ---- defaults, parameters ---------------------------------------------------------------- */
 
 static void setup_defaults(void *data)
@@ -922,17 +944,15 @@ static fmi2Status exit_initialization(void *data, const FmuEnv *env)
     jmp_buf jump;
     fmi2Status status;
     release(p);
-    mju_user_error = mujoco_error;
-    mju_user_warning = mujoco_warning;
     if (setjmp(jump) != 0) {
-        mujoco_jump = NULL;
+        release_mujoco();
         fmu_log(env, fmi2Error, "logStatusError", "initialisation failed: MuJoCo: %s", mujoco_message);
         release(p);
         return fmi2Error;
     }
-    mujoco_jump = &jump;
+    catch_mujoco(&jump);
     status = initialise(p, env, message, sizeof message);
-    mujoco_jump = NULL;
+    release_mujoco();
     if (status != fmi2OK) {
         fmu_log(env, fmi2Error, "logStatusError", "initialisation failed: %s", message);
         release(p);
@@ -1037,12 +1057,12 @@ static fmi2Status do_step(void *data, fmi2Real t, fmi2Real h, const FmuEnv *env)
         return fmi2Error;
     }
     if (setjmp(jump) != 0) {
-        mujoco_jump = NULL;
+        release_mujoco();
         snprintf(p->failure, sizeof p->failure, "do_step at t = %g: MuJoCo: %s", t, mujoco_message);
         fmu_log(env, fmi2Error, "logStatusError", "%s", p->failure);
         return fmi2Error;
     }
-    mujoco_jump = &jump;
+    catch_mujoco(&jump);
     /* substeps per communication step, and at least one per model time step (1 ms: the
      * step the soft constraints are tuned for; 2 ms steps diverge within 0.1 s) */
     int steps = p->substeps;
@@ -1052,7 +1072,7 @@ static fmi2Status do_step(void *data, fmi2Real t, fmi2Real h, const FmuEnv *env)
     double sub = h / steps;
     for (int k = 0; k < steps; ++k) {
         if (substep(p, t + k * sub, sub, message, sizeof message) != 0) {
-            mujoco_jump = NULL;
+            release_mujoco();
             snprintf(p->failure, sizeof p->failure, "%s", message);
             fmu_log(env, fmi2Error, "logStatusError", "%s", message);
             return fmi2Error;
@@ -1060,7 +1080,7 @@ static fmi2Status do_step(void *data, fmi2Real t, fmi2Real h, const FmuEnv *env)
     }
     p->time_s = t + h;
     new_state_outputs(p);
-    mujoco_jump = NULL;
+    release_mujoco();
     return fmi2OK;
 }
 
@@ -1136,10 +1156,10 @@ static void refresh_truth(PlantData *p)
     if (p->truth_stale && p->m != NULL) {
         jmp_buf jump;
         if (setjmp(jump) == 0) {
-            mujoco_jump = &jump;
+            catch_mujoco(&jump);
             truth_outputs(p);
         }
-        mujoco_jump = NULL;
+        release_mujoco();
         p->truth_stale = 0;
     }
 }
