@@ -36,7 +36,7 @@ BUILD_TARGETS += $(FMU_BUILD)/$(1).fmu
 endef
 
 # c_fmu3: the same model also as an FMI 3.0 co-simulation FMU, fmus/build/fmi3/Name.fmu
-# (same arguments as c_fmu but no resources; call it after c_fmu): the FMI 3.0 adaptor
+# (same arguments as c_fmu; call it after c_fmu): the FMI 3.0 adaptor
 # fmi3_cosim.c on the FMI 2.0 one, only fmi3* exported (fmi3.map), the description
 # converted from the FMI 2.0 one (fmi3_model_description.py). The FMI 2.0 binary is a
 # prerequisite, so whatever it needs first (generated headers) exists.
@@ -56,10 +56,11 @@ $(FMU_BUILD)/fmi3/$(1)/modelDescription.xml: $(2)/modelDescription.xml $(FMI3_DE
 	$(PYTHON) $(FMI3_DESCRIPTION) $(2)/modelDescription.xml $$@
 
 $(FMU_BUILD)/fmi3/$(1).fmu: $(FMU_BUILD)/fmi3/$(1)/modelDescription.xml \
-        $(FMU_BUILD)/fmi3/$(1)/binaries/x86_64-linux/$(1).so $(FMU_PACKAGER) | $(STAMP)
+        $(FMU_BUILD)/fmi3/$(1)/binaries/x86_64-linux/$(1).so $(FMU_PACKAGER) \
+        $(if $(5),$(wildcard $(5)/*)) $(6) | $(STAMP)
 	$(PYTHON) $(FMU_PACKAGER) --model-description $(FMU_BUILD)/fmi3/$(1)/modelDescription.xml \
 	    --binary $(FMU_BUILD)/fmi3/$(1)/binaries/x86_64-linux/$(1).so --platform x86_64-linux \
-	    --out $$@
+	    $(if $(5),--resources $(5)) $(foreach b,$(6),--extra-binary $(b)) --out $$@
 
 BUILD_TARGETS += $(FMU_BUILD)/fmi3/$(1).fmu
 endef

@@ -27,6 +27,7 @@ $(FMU_BUILD)/Rss6PlantMuJoCo/binaries/linux64/Rss6PlantMuJoCo.so: models/mx64_se
     $(PM_GENERATED)/plant_mujoco_generated.h fmus/plant_mujoco/build.mk
 
 $(eval $(call c_fmu,Rss6PlantMuJoCo,$(PM_GENERATED),$(PM_SOURCES) $(PM_MUJOCO_LIB),-I$(PM_GENERATED)/include -Imodels -Wl$(PM_COMMA)-rpath$(PM_COMMA)'$$$$ORIGIN',$(PM_GENERATED)/resources,$(PM_MUJOCO_LIB)))
+$(eval $(call c_fmu3,Rss6PlantMuJoCo,$(PM_GENERATED),$(PM_SOURCES) $(PM_MUJOCO_LIB),-I$(PM_GENERATED)/include -Imodels -Wl$(PM_COMMA)-rpath$(PM_COMMA)'$$$$ORIGIN',$(PM_GENERATED)/resources,$(PM_MUJOCO_LIB)))
 
 # the servo model alone, for the tests that compare it with models/mx64.py (ctypes)
 $(MX64_SERVO_LIB): models/mx64_servo.c models/mx64_servo.h
