@@ -14,7 +14,7 @@ from fmpy import read_model_description, simulate_fmu
 
 from rss6.paths import FMU_BUILD_DIR, REPO_ROOT
 
-NAMES = ("Trivial", "DynamixelBus", "CascadeController")
+NAMES = ("Trivial", "DynamixelBus", "CascadeController", "Rss6PlantMuJoCo")
 HEADER = REPO_ROOT / "fmus" / "common" / "fmi3Functions.h"
 
 
