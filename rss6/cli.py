@@ -16,6 +16,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "workspace": ("rss6.workspace", "check the design cylinder: writes workspace.png and workspace.json"),
     "draw": ("rss6.draw", "draw the robot at a pose: writes a PNG"),
     "run": ("rss6.run", "run a scenario: DIR/summary.json, results.csv/.npy and PNG plots"),
+    "identify": ("rss6.identify", "identify the robot through the loop: identified.toml (an overlay for rss6 run --nominal), report.md with the fit, its condition number, validation residuals, plots"),
     "compare": ("rss6.compare", "compare a result with a reference, per-signal tolerances"),
     "scenarios": ("rss6.scenarios", "list the committed scenarios, one line each"),
     "analyse": ("rss6.analyse", "stability of the servo and impedance loops: report.md, analysis.json, PNG figures"),

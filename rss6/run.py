@@ -27,6 +27,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="replace a component's FMU (checked against its role's contract)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="set component.parameter (or scenario.stop_time_s)")
+    parser.add_argument("--nominal", type=Path, default=None, metavar="FILE",
+                        help="the controller's nominal model from an overlay of robot.toml "
+                             "keys (rss6 identify's identified.toml), as controller parameters; "
+                             "--set wins over it")
     parser.add_argument("--hardware", metavar="PATH",
                         help="the bus in serial mode on PATH with the plant behind it: real "
                              "servos (no loads applied), or, if nothing is at PATH, a lock-step "
@@ -46,8 +50,16 @@ def run(args: argparse.Namespace) -> int:
     path = resolve_scenario(args.scenario)
     out = args.out if args.out is not None else Path("out") / path.stem
     swaps = {k: Path(v) for k, v in _pairs(args.swap, "--swap").items()}
+    sets = _pairs(args.set, "--set")
+    if args.nominal is not None:
+        from cosim.identify.overlay import overlay_sets
+
+        if not args.nominal.is_file():
+            print(f"rss6 run: --nominal {args.nominal}: no such file", file=sys.stderr)
+            return 1
+        sets = {**overlay_sets(args.nominal), **sets}
     try:
-        summary = run_scenario(path, out, _pairs(args.set, "--set"), swaps,
+        summary = run_scenario(path, out, sets, swaps,
                                progress=not args.no_progress, hardware=args.hardware)
     except CosimError as error:
         print(f"rss6 run: {error}", file=sys.stderr)
