@@ -30,8 +30,8 @@ def test_the_circle_moves_both_plants_alike():
 def test_the_static_wrench_is_estimated_alike():
     """wrench_static (2.5 s) on both plants: the estimate errors within a quarter (mean) and
     one (largest) percentage point. Both figures ride on the servos' ±1-tick dither and the
-    cranks' stick-slip, which the two integrators put in different phases: measured 0.19
-    and 0.33 points (docs/plant.md)."""
+    cranks' stick-slip, which the two integrators put in different phases: measured 0.13
+    and 0.58 points (docs/plant.md)."""
     runs = {plant: _run(SCENARIO_DIR / "wrench_static.toml", swaps, [], None, None)[0]
             for plant, swaps in PLANTS.items()}
     assert abs(runs["mujoco"]["mean_error_pct"] - runs["exudyn"]["mean_error_pct"]) < 0.25
