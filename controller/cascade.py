@@ -2,8 +2,8 @@
 trajectory, impedance and monitor layers) in ``build/lib/librss6ctl.so``, through ctypes.
 
 :class:`CascadeController` is the same per-period step that ``CascadeController.fmu`` runs,
-configured from a :class:`models.params.RobotParams` through the C settings table (keys are
-robot.toml keys), so the FMU and Python share one configuration path. :class:`Impedance`
+configured from a mapping of robot.toml's dotted keys (``models.params.load_robot()``
+gives one) through the C settings table, so the FMU and Python share one configuration path. :class:`Impedance`
 and :class:`Monitor` expose one layer each, for tests and analysis.
 
 Units: poses ``[x, y, z, roll, pitch, yaw]`` in m and rad, torques in N m (drive torque on
@@ -14,12 +14,11 @@ from __future__ import annotations
 import ctypes
 import enum
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
 from controller.core import ControllerCoreError, _Model, load_library
-from models.params import RobotParams
 
 _D6 = ctypes.c_double * 6
 MAX_WAYPOINTS = 64
@@ -210,11 +209,11 @@ def settings_table() -> list[dict]:
     return entries
 
 
-def settings_from_robot(robot: RobotParams) -> np.ndarray:
+def settings_from_robot(robot: Mapping[str, Any]) -> np.ndarray:
     """The flat settings array (``rss6_cascade_settings_count()`` doubles) of a robot."""
     settings = np.zeros(_library().rss6_cascade_settings_count())
     for entry in settings_table():
-        values = np.atleast_1d(robot.array(entry["key"]))
+        values = np.atleast_1d(np.asarray(robot[entry["key"]], dtype=float))
         settings[entry["index"]:entry["index"] + entry["count"]] = values
     return settings
 
@@ -224,7 +223,7 @@ class CascadeController:
 
     Parameters
     ----------
-    robot : RobotParams
+    robot : mapping
         The nominal robot with its ``controller.*`` settings.
     waypoint_file : str or Path, optional
         CSV of waypoints (``t, x, y, z, roll, pitch, yaw``) for kind ``waypoints``.
@@ -240,7 +239,7 @@ class CascadeController:
         A setting is invalid; the message names it.
     """
 
-    def __init__(self, robot: RobotParams, waypoint_file: str | Path | None = None,
+    def __init__(self, robot: Mapping[str, Any], waypoint_file: str | Path | None = None,
                  overrides: Mapping[str, object] | None = None, kind: str | None = None):
         self._lib = _library()
         self.settings = settings_from_robot(robot)
@@ -370,12 +369,12 @@ class Monitor:
 
     Parameters
     ----------
-    robot : RobotParams
+    robot : mapping
         Thresholds and durations from ``controller.monitor.*``, period from
         ``bus.control_period_s``.
     """
 
-    def __init__(self, robot: RobotParams):
+    def __init__(self, robot: Mapping[str, Any]):
         self._lib = _library()
         prefix = "controller.monitor."
         values = [robot[prefix + key] for key in (

@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import ctypes
 import math
+from pathlib import Path
+from typing import Any, Mapping
 
 import numpy as np
 
-from models.params import RobotParams
-from rss6.paths import BUILD_DIR
-
-LIBRARY_PATH = BUILD_DIR / "lib" / "librss6ctl.so"
+LIBRARY_PATH = Path(__file__).resolve().parent.parent / "build" / "lib" / "librss6ctl.so"
 N_LEGS = 6
 JOINT_NAMES = ("crank angle theta1", "elbow angle theta2", "rod tilt theta3",
                "platform-joint cone")
@@ -169,7 +168,7 @@ def load_library() -> ctypes.CDLL:
     return lib
 
 
-def model_from_robot(robot: RobotParams, include_rotor_inertia: bool = True) -> _Model:
+def model_from_robot(robot: Mapping[str, Any], include_rotor_inertia: bool = True) -> _Model:
     """Fill the C model struct from validated robot parameters (SI, angles in rad).
 
     Parameters
@@ -237,7 +236,7 @@ class ControllerCore:
         The parameters are not valid for the C model.
     """
 
-    def __init__(self, robot: RobotParams, include_rotor_inertia: bool = True):
+    def __init__(self, robot: Mapping[str, Any], include_rotor_inertia: bool = True):
         self._lib = load_library()
         self.robot = robot
         self._model = model_from_robot(robot, include_rotor_inertia)

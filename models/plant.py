@@ -21,7 +21,6 @@ import exudyn as exu
 import numpy as np
 from exudyn.rigidBodyUtilities import RigidBodyInertia
 
-from controller.core import ControllerCore, ControllerCoreError
 from models import mx64
 from models.params import N_LEGS, RobotParams
 
@@ -176,8 +175,65 @@ def _rotation_about_y(angle: float) -> np.ndarray:
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
-def body_frames(robot: RobotParams, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Origins (13, 3) and rotations (13, 3, 3) of the body frames for tree coordinates q (24).
+def crank_angles(robot: RobotParams, pose: np.ndarray) -> np.ndarray:
+    """The crank angles θ1 (6,), rad about −y_m, that close every leg at ``pose`` (inverse
+    kinematics in closed form, on the elbow branch ``geometry.elbow``).
+
+    In motor frame i the rod end is v = M_iᵀ (p + R a_i − b_i) and the crank tip
+    l1 (cos θ1, 0, sin θ1); |v − tip| = l2 gives v_x cos θ1 + v_z sin θ1 = k with
+    k = (|v|² + l1² − l2²) / (2 l1), so θ1 = atan2(v_z, v_x) − elbow · acos(k / ρ),
+    ρ = |(v_x, v_z)|.
+
+    Raises
+    ------
+    PlantError
+        A leg cannot reach its platform anchor at ``pose``.
+    """
+    l1, l2 = float(robot["geometry.crank_length"]), float(robot["geometry.rod_length"])
+    elbow = float(robot["geometry.elbow"])
+    anchors_B = pose[:3] + robot.platform_anchors_P @ rotation_rpy(*pose[3:6]).T
+    angles = np.empty(N_LEGS)
+    for leg in range(N_LEGS):
+        v = robot.motor_frames_B[leg].T @ (anchors_B[leg] - robot.base_points_B[leg])
+        rho = math.hypot(v[0], v[2])
+        k = (v @ v + l1 * l1 - l2 * l2) / (2.0 * l1)
+        if not (abs(v[1]) < l2 and abs(k) <= rho):
+            raise PlantError(f"leg {leg + 1} cannot reach its platform anchor at pose "
+                             + np.array2string(pose, precision=6, separator=", "))
+        angle = math.atan2(v[2], v[0]) - elbow * math.acos(k / rho)
+        angles[leg] = angle - 2.0 * math.pi if angle > math.pi else (
+            angle + 2.0 * math.pi if angle <= -math.pi else angle)
+    return angles
+
+
+def crank_rate_rows(robot: RobotParams, pose: np.ndarray, cranks: np.ndarray) -> np.ndarray:
+    """G_u (6, 6): θ̇1 = G_u ẏ, the crank rates per pose rate at ``pose`` with the cranks at
+    ``cranks`` (rad, from :func:`crank_angles`).
+
+    Each leg keeps |A − T| = l2 (A = p + R a the rod's platform end, T = b + l1 e1 the crank
+    tip), so (A − T)·(Ȧ − l1 n1 θ̇1) = 0 with Ȧ = ṗ + ω × R a, ω = E ẏ_rot and n1 = ∂e1/∂θ1:
+    the row is [dᵀ, (R a × d)ᵀ E] / (l1 d·n1), d = A − T.
+    """
+    l1 = float(robot["geometry.crank_length"])
+    rotation, rate_e = rotation_rpy(*pose[3:6]), rpy_rate_matrix(pose[3:6])
+    rows = np.empty((N_LEGS, 6))
+    for leg in range(N_LEGS):
+        frame = robot.motor_frames_B[leg]
+        c, s = math.cos(cranks[leg]), math.sin(cranks[leg])
+        along = c * frame[:, 0] + s * frame[:, 2]
+        normal = -s * frame[:, 0] + c * frame[:, 2]
+        anchor_offset = rotation @ robot.platform_anchors_P[leg]
+        rod = pose[:3] + anchor_offset - robot.base_points_B[leg] - l1 * along
+        rows[leg, :3] = rod
+        rows[leg, 3:] = cross3(anchor_offset, rod) @ rate_e
+        rows[leg] /= l1 * (rod @ normal)
+    return rows
+
+
+def body_frames(robot: RobotParams, pose: np.ndarray,
+                cranks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Origins (13, 3) and rotations (13, 3, 3) of the body frames at ``pose`` with the
+    cranks at ``cranks`` (rad).
 
     Body frames: platform = P; crank i: origin b_i, x along the crank, y = y_m; rod i:
     origin at the crank tip, x along the rod towards the platform, y normal to x in the
@@ -185,12 +241,12 @@ def body_frames(robot: RobotParams, q: np.ndarray) -> tuple[np.ndarray, np.ndarr
     """
     origins = np.zeros((N_BODIES, 3))
     rotations = np.zeros((N_BODIES, 3, 3))
-    origins[0] = q[0:3]
-    rotations[0] = rotation_rpy(*q[3:6])
+    origins[0] = pose[0:3]
+    rotations[0] = rotation_rpy(*pose[3:6])
     l1 = float(robot["geometry.crank_length"])
     for leg in range(N_LEGS):
         frame = robot.motor_frames_B[leg]
-        crank = frame @ _rotation_about_y(-q[6 + 3 * leg])
+        crank = frame @ _rotation_about_y(-cranks[leg])
         tip = robot.base_points_B[leg] + l1 * crank[:, 0]
         anchor = origins[0] + rotations[0] @ robot.platform_anchors_P[leg]
         along = (anchor - tip) / np.linalg.norm(anchor - tip)
@@ -414,7 +470,6 @@ class Rss6PlantSim:
         self._torque_per_current_Nm_per_A = motor.torque_per_current_Nm_per_A
         self.servo = mx64.ServoConstants.from_robot(robot)
         self._servo_bank = mx64.ServoBank(motor, self.servo, self.stiction_speed)
-        self.core = ControllerCore(robot)
         self.inputs = {name: np.zeros(size, dtype=np.int64 if integer else float)
                        for name, (size, integer) in INPUTS.items()}
         self._values = {name: [0 if integer else 0.0] * size
@@ -443,12 +498,11 @@ class Rss6PlantSim:
         if pose.shape != (6,) or not np.all(np.isfinite(pose)):
             raise PlantError(f"start_pose: must be 6 finite numbers, got {start_pose!r}")
         try:
-            q = self.core.ik(pose)
-            self._crank_home = self.core.ik(self.robot.home_pose)[6::3]
-        except ControllerCoreError as error:
+            self._crank_start = crank_angles(self.robot, pose)
+            self._crank_home = crank_angles(self.robot, self.robot.home_pose)
+        except PlantError as error:
             raise PlantError(f"start_pose: {error}") from None
-        self._crank_start = q[6::3].copy()
-        origins, rotations = body_frames(self.robot, q)
+        origins, rotations = body_frames(self.robot, pose, self._crank_start)
         self._build(origins, rotations)
         self.time_s = float(start_time_s)
         self._substep_count = 0
@@ -946,8 +1000,7 @@ class Rss6PlantSim:
         loads += [(body, point, force, np.zeros(3)) for body, point, force in self._contacts]
         if not loads:
             return np.zeros(6)
-        g, _ = self.core.loop_jacobian(pose, np.zeros(6))
-        g_u = g[6::3]
+        g_u = crank_rate_rows(self.robot, pose, crank_angles(self.robot, pose))
         tips = self._points_B("tips")
         return sum(projected_wrench(self.robot, pose, g_u, b, p, f, m, tips) for b, p, f, m in loads)
 

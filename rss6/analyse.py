@@ -15,7 +15,7 @@ from cosim.master.execution import ALGORITHMS
 from cosim.master.paths import DEFAULT_SYSTEM
 from cosim.master.ssd import read_ssd
 from models.params import load_robot
-from rss6.paths import REPO_ROOT
+from cosim.master.paths import REPO_ROOT
 
 SERVO_MAP_P_REGISTERS = np.arange(8, 255, 8)
 SERVO_MAP_DELAYS_S = np.arange(0.0, 0.061, 0.002)

@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rss6.paths import FMU_BUILD_DIR, REPO_ROOT
+from cosim.master.fmpy_ssp import simulate_alone_with_fmpy
+from cosim.master.paths import FMU_BUILD_DIR, REPO_ROOT
 
 TOOLS_DIR = REPO_ROOT.parent / "shared" / "tools"
 HOSTS = ("fmusim", "fmuCheck.linux64")
@@ -99,12 +100,6 @@ def read_csv(path: Path) -> dict[str, np.ndarray]:
     return {name: np.array(values) for name, values in columns.items()}
 
 
-def fmpy_result(fmu: Path, step_s: float, stop_s: float, names: list[str]) -> np.ndarray:
-    from fmpy import simulate_fmu
-    return simulate_fmu(str(fmu), step_size=step_s, output_interval=step_s, stop_time=stop_s,
-                        output=names)
-
-
 def largest_difference(host: dict[str, np.ndarray], reference: np.ndarray) -> tuple[float, str]:
     """Largest |host - fmpy| / max(1, |fmpy|) over the outputs and common times."""
     times = host["time"]
@@ -147,7 +142,7 @@ def run_host(fmu: Path, host: str, step_s: float, env: dict | None = None,
                            f"exit {done.returncode}: {first}")
         result = read_csv(out_csv)
     names = [name for name in result if name != "time"]
-    difference, name = largest_difference(result, fmpy_result(fmu, step_s, stop_s, names))
+    difference, name = largest_difference(result, simulate_alone_with_fmpy(fmu, step_s, stop_s, names))
     passed = difference <= RELATIVE_TOLERANCE
     return HostRun(label(fmu), host, step_s, passed,
                    f"{len(names)} outputs, largest difference to fmpy {difference:.1e}"

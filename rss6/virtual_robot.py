@@ -12,7 +12,7 @@ import json
 import sys
 from pathlib import Path
 
-from rss6.paths import REPO_ROOT
+from cosim.master.paths import REPO_ROOT
 
 DEFAULT_PLANT = REPO_ROOT / "fmus" / "build" / "Rss6Plant.fmu"
 

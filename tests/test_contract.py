@@ -69,7 +69,7 @@ def test_unit_spellings():
 
 
 def test_the_trivial_fmu_is_refused_as_a_bus(stubs, scenario):
-    from rss6.paths import FMU_BUILD_DIR
+    from cosim.master.paths import FMU_BUILD_DIR
 
     with pytest.raises(ContractError) as caught:
         run_scenario(scenario, swaps=dict(stubs, bus=FMU_BUILD_DIR / "Trivial.fmu"))

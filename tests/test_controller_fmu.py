@@ -17,7 +17,7 @@ from controller.cascade import CascadeController, Mode
 from controller.core import ControllerCore, model_from_robot
 from models import mx64
 from models.params import load_robot
-from rss6.paths import FMU_BUILD_DIR
+from cosim.master.paths import FMU_BUILD_DIR
 from test_monitor import IdealServoPlant
 
 FMU = FMU_BUILD_DIR / "CascadeController.fmu"

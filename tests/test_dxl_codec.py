@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from rss6.paths import BUILD_DIR, REPO_ROOT
+from cosim.master.paths import BUILD_DIR, REPO_ROOT
 
 LIB = ctypes.CDLL(str(BUILD_DIR / "lib" / "libdxl_protocol1.so"))
 MAX_PARAMS = 253

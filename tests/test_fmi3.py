@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 
-from rss6.paths import FMU_BUILD_DIR, REPO_ROOT
+from cosim.master.paths import FMU_BUILD_DIR, REPO_ROOT
 
 NAMES = ("Trivial", "DynamixelBus", "CascadeController", "Rss6PlantMuJoCo")
 HEADER = REPO_ROOT / "fmus" / "common" / "fmi3Functions.h"

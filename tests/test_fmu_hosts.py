@@ -13,7 +13,7 @@ import sys
 import pytest
 
 from rss6 import fmu_hosts
-from rss6.paths import FMU_BUILD_DIR, REPO_ROOT
+from cosim.master.paths import FMU_BUILD_DIR, REPO_ROOT
 
 pytestmark = pytest.mark.skipif(not fmu_hosts.tools_present(),
                                 reason=f"no FMI hosts in {fmu_hosts.TOOLS_DIR}")

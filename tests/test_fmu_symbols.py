@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from rss6.paths import FMU_BUILD_DIR
+from cosim.master.paths import FMU_BUILD_DIR
 
 C_FMUS = ("Trivial", "DynamixelBus", "CascadeController", "Rss6PlantMuJoCo")
 

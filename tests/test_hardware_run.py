@@ -6,7 +6,7 @@ import signal
 import numpy as np
 import pytest
 
-from cosim import hardware
+from cosim.master import hardware
 from cosim.master.paths import resolve_scenario
 from cosim.master.runner import run_scenario
 

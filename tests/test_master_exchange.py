@@ -9,7 +9,7 @@ import pytest
 
 from cosim.master.execution import Execution
 from cosim.master.slave import FmuSlave, MockSlave
-from rss6.paths import FMU_BUILD_DIR
+from cosim.master.paths import FMU_BUILD_DIR
 
 BUS_FMU = FMU_BUILD_DIR / "DynamixelBus.fmu"
 
@@ -118,7 +118,7 @@ def test_a_process_that_ran_the_plant_fmu_exits_without_touching_freed_memory(tm
     script = tmp_path / "plant_once.py"
     script.write_text(
         "from cosim.master.slave import FmuSlave\n"
-        "from rss6.paths import FMU_BUILD_DIR\n"
+        "from cosim.master.paths import FMU_BUILD_DIR\n"
         "slave = FmuSlave('plant', FMU_BUILD_DIR / 'Rss6Plant.fmu')\n"
         "slave.setup(0.0, 1.0, {})\nslave.start()\nslave.do_step(0.0, 0.001)\nslave.end()\n")
     run = subprocess.run(["valgrind", "-q", "--num-callers=8", sys.executable, str(script)],

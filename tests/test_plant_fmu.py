@@ -13,7 +13,7 @@ from fmpy.validation import validate_fmu
 
 from models.params import load_robot
 from models.plant import Rss6PlantSim
-from rss6.paths import FMU_BUILD_DIR
+from cosim.master.paths import FMU_BUILD_DIR
 
 FMU_PATH = FMU_BUILD_DIR / "Rss6Plant.fmu"
 

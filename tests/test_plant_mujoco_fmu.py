@@ -17,7 +17,7 @@ from cosim.master.slave import FmuSlave
 from models import mx64
 from models.params import load_robot
 from models.plant import Rss6PlantSim
-from rss6.paths import FMU_BUILD_DIR
+from cosim.master.paths import FMU_BUILD_DIR
 from test_plant_fmu import _MESSAGE_SINK, _process_callbacks
 
 FMU_PATH = FMU_BUILD_DIR / "Rss6PlantMuJoCo.fmu"

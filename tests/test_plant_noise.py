@@ -9,7 +9,7 @@ from cosim.master.slave import FmuSlave
 from models import mx64
 from models.params import ParameterError, load_robot
 from models.plant import Rss6PlantSim
-from rss6.paths import FMU_BUILD_DIR
+from cosim.master.paths import FMU_BUILD_DIR
 
 STEP_S = 1e-3
 NOISE_A = 0.05            # about 11 register LSB: the quantisation adds 0.03 % to the spread

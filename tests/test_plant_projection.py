@@ -9,7 +9,7 @@ import pytest
 
 from controller.core import ControllerCore
 from models.params import load_robot
-from models.plant import Rss6PlantSim
+from models.plant import Rss6PlantSim, crank_angles, crank_rate_rows
 
 
 @pytest.mark.parametrize("body, point_local, force_B, torque_B", [
@@ -39,3 +39,32 @@ def test_reported_wrench_matches_the_torques_it_takes_to_hold_it(body, point_loc
     assert np.linalg.norm(reported[:3]) > 0.1
     np.testing.assert_allclose(reported, held, atol=1e-3 * np.linalg.norm(force_B))
     np.testing.assert_allclose(plant.get("applied_wrench"), np.concatenate([force_B, torque_B]))
+
+
+POSE_OFFSETS = [np.zeros(6), np.array([0.01, -0.008, 0.012, 0.05, -0.04, 0.1]),
+                np.array([-0.015, 0.01, -0.01, -0.08, 0.06, -0.2])]
+
+
+@pytest.mark.parametrize("offset", POSE_OFFSETS)
+def test_plant_kinematics_agree_with_the_controller_core(offset):
+    # The plant's own IK and crank-rate rows (models.plant) against the controller's (C core):
+    # two derivations of the same geometry, so an error in either shows here.
+    robot = load_robot()
+    pose = robot.home_pose + offset
+    core = ControllerCore(robot)
+    cranks = crank_angles(robot, pose)
+    np.testing.assert_allclose(cranks, core.ik(pose)[6::3], rtol=0, atol=1e-12)
+    G, _ = core.loop_jacobian(pose, np.zeros(6))
+    np.testing.assert_allclose(crank_rate_rows(robot, pose, cranks), G[6::3], rtol=1e-10,
+                               atol=1e-10)
+
+
+def test_crank_rate_rows_are_the_derivative_of_the_crank_angles():
+    robot = load_robot()
+    pose = robot.home_pose + POSE_OFFSETS[1]
+    step = 1e-6
+    numeric = np.column_stack([
+        (crank_angles(robot, pose + step * e) - crank_angles(robot, pose - step * e)) / (2 * step)
+        for e in np.eye(6)])
+    np.testing.assert_allclose(crank_rate_rows(robot, pose, crank_angles(robot, pose)), numeric,
+                               rtol=1e-6, atol=1e-7)

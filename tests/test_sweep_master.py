@@ -6,7 +6,7 @@ from pathlib import Path
 from cosim.sweep import load_study, run_study
 from cosim.sweep.cluster import dask_client
 from cosim.sweep.engine import FMU_PLUGIN_NAME, scenario_fmus
-from rss6.paths import REPO_ROOT
+from cosim.master.paths import REPO_ROOT
 
 SCENARIO = f"""
 description = "platform held at home, a 5 N push along x (a short wrench_static)"

@@ -8,7 +8,7 @@ from cosim.sweep.stability import (POSE_SIGNALS, WRENCH_SIGNALS, WRENCH_STD_N,
                                    controller_overrides, impedance_axes, impedance_stability,
                                    predicted_stable, settled_spread, settled_wrench_std)
 from models.params import load_robot
-from rss6.paths import REPO_ROOT
+from cosim.master.paths import REPO_ROOT
 
 MASS_X = "controller.controller.impedance.mass[1]"
 DAMPING_X = "controller.controller.impedance.damping[1]"

@@ -5,7 +5,7 @@ import pytest
 
 from cosim.sweep import StudyError, design_runs, load_study
 from cosim.sweep.runner import check_scenario_targets
-from rss6.paths import REPO_ROOT
+from cosim.master.paths import REPO_ROOT
 
 STUDIES = REPO_ROOT / "studies"
 

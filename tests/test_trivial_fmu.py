@@ -6,7 +6,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 import pytest
 
-from rss6.paths import FMU_BUILD_DIR
+from cosim.master.paths import FMU_BUILD_DIR
 
 FMU = str(FMU_BUILD_DIR / "Trivial.fmu")
 

@@ -16,7 +16,7 @@ from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS, GroupBulkRead, GroupSyn
 from cosim.virtual_robot import PlantServos, VirtualRobot, make_servos, plant_setup
 from models.mx64_firmware import BROADCAST_ID, BULK_READ, SYNC_WRITE, instruction_packet
 from models.params import load_robot
-from rss6.paths import REPO_ROOT
+from cosim.master.paths import REPO_ROOT
 from rss6.servo_port import ServoPort
 
 PLANT = REPO_ROOT / "fmus" / "build" / "Rss6Plant.fmu"

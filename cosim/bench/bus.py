@@ -24,7 +24,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from cosim.master.bus_fmu import BusDriver
-from rss6.paths import BUILD_DIR, FMU_BUILD_DIR
+from cosim.master.paths import BUILD_DIR, FMU_BUILD_DIR
 
 CODEC_BENCH = BUILD_DIR / "bin" / "dxl_bench_codec"
 CODEC_TARGET_PACKETS_PER_S = 1e6

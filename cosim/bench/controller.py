@@ -27,7 +27,7 @@ from fmpy.fmi2 import FMU2Slave
 from controller.cascade import CascadeController
 from controller.core import ControllerCore
 from models.params import load_robot
-from rss6.paths import FMU_BUILD_DIR
+from cosim.master.paths import FMU_BUILD_DIR
 
 TARGET_RATIO = 2.0
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from controller.core import ControllerCore, ControllerCoreError
 from models.params import load_robot
-from rss6.paths import BUILD_DIR
+from cosim.master.paths import BUILD_DIR
 
 BENCH_BINARY = BUILD_DIR / "bin" / "rss6_bench_core"
 

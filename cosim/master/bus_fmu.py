@@ -21,7 +21,7 @@ from fmpy.fmi1 import printLogMessage
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
-from rss6.paths import FMU_BUILD_DIR
+from cosim.master.paths import FMU_BUILD_DIR
 
 BUS_FMU = FMU_BUILD_DIR / "DynamixelBus.fmu"
 

@@ -5,7 +5,8 @@
 step, and records after each step under the step's *start* time. `simulate_with_fmpy` packs
 the `.ssd` into an `.ssp` and runs it, returning rows on our convention (values at the step's
 end time). `simulate_like_fmpy` runs the same system through our `Execution` with the same
-scheme, so the two must agree to rounding.
+scheme, so the two must agree to rounding. `simulate_alone_with_fmpy` runs one FMU by
+itself under ``fmpy.simulate_fmu`` (the reference host of ``rss6 hosts``).
 """
 from __future__ import annotations
 
@@ -19,6 +20,15 @@ import numpy as np
 from cosim.master.execution import Execution, FixedStepAlgorithm
 from cosim.master.slave import FmuSlave
 from cosim.master.ssd import pack_ssp, read_ssd
+
+
+def simulate_alone_with_fmpy(fmu: Path, step_s: float, stop_s: float,
+                             names: list[str]) -> np.ndarray:
+    """One FMU alone under ``fmpy.simulate_fmu`` with its start values: the outputs ``names``
+    at every step, a structured array with ``time``."""
+    from fmpy import simulate_fmu
+    return simulate_fmu(str(fmu), step_size=step_s, output_interval=step_s, stop_time=stop_s,
+                        output=names)
 
 
 def simulate_with_fmpy(ssd_path: str | Path, stop_time_s: float, step_s: float,

@@ -1,10 +1,12 @@
-"""Where the scenarios and their references live, and the plant FMUs by name."""
+"""Where the checkout's built artefacts, scenarios and references live (the repository
+checkout, not site-packages), and the plant FMUs by name."""
 from __future__ import annotations
 
 from pathlib import Path
 
-from rss6.paths import FMU_BUILD_DIR, REPO_ROOT
-
+REPO_ROOT = Path(__file__).resolve().parents[2]
+BUILD_DIR = REPO_ROOT / "build"
+FMU_BUILD_DIR = REPO_ROOT / "fmus" / "build"
 SCENARIO_DIR = REPO_ROOT / "scenarios"
 REFERENCE_DIR = SCENARIO_DIR / "references"
 DEFAULT_SYSTEM = SCENARIO_DIR / "system.ssd"

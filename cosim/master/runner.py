@@ -230,7 +230,7 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
     swaps : role -> FMU path
     progress : draw a progress bar on stderr (True), or call ``progress(tick, stop_tick)``
     hardware : a serial device or pty path: the bus in serial mode there, the plant behind
-        it (`cosim.hardware`: a lock-step virtual robot started on it if nothing is there)
+        it (`cosim.master.hardware`: a lock-step virtual robot started on it if nothing is there)
     record : signals recorded besides the scenario's own (e.g. for comparing two plants)
     record_interval_s : the recording interval instead of the scenario's
 
@@ -252,7 +252,7 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
     full = loaded
     system = full_system = read_ssd(loaded.system)
     if hardware is not None:
-        from cosim import hardware as wire
+        from cosim.master import hardware as wire
         lockstep = not wire.is_existing_device(hardware)
         system = wire.wire_system(system)
         loaded = wire.wire_scenario(full, hardware, lockstep)

@@ -339,7 +339,7 @@ class FmuSlave(Slave):
 
 
 def _as_kind(kind: str, value):
-    """`FmuSlave.set`'s conversions (cosim/fmi_calls.c) in Python, for the FMI 3.0 calls."""
+    """`FmuSlave.set`'s conversions (cosim/master/fmi_calls.c) in Python, for the FMI 3.0 calls."""
     if kind == "Real":
         return float(value)
     if kind == "Integer":

@@ -9,7 +9,7 @@ summary and the plots to draw. The format is documented in ``docs/sweeps.md``; i
     samples = 100                     # random draws per grid point (1 if nothing is drawn)
     seed = 8
     runner = "cosim.sweep.engine:run_scenario"   # the default: one co-simulation per run
-    plant = "mujoco"                  # optional: the plant FMU by name (rss6.paths.PLANT_FMUS)
+    plant = "mujoco"                  # optional: the plant FMU by name (cosim.master.paths.PLANT_FMUS)
 
     [parameters.crank_mass_scale]     # the key is the parameter's column in the table
     set = "robot.inertia.crank.mass"  # robot.<key>: the plant's true robot; else component.param
@@ -38,7 +38,7 @@ from typing import Any, Callable, Mapping
 
 from models.params import ParameterError, load_robot
 from cosim.master.paths import PLANT_FMUS
-from rss6.paths import REPO_ROOT
+from cosim.master.paths import REPO_ROOT
 
 SCENARIO_DIR = REPO_ROOT / "scenarios"
 ROBOT_PREFIX = "robot."
@@ -136,7 +136,7 @@ class Study:
         For stability studies: the figure column that holds the analysis's predicted outcome
         of each run, compared with the co-simulated one.
     plant : str or None
-        The plant by name (``rss6.paths.PLANT_FMUS``) instead of the scenario system's.
+        The plant by name (``cosim.master.paths.PLANT_FMUS``) instead of the scenario system's.
     source : Path or None
         The file it was read from.
     """

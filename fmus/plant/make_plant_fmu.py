@@ -9,7 +9,7 @@ Writes into the folder:
   ``fmus/plant/rss6_plant_fmu.py`` and ``models/robot.toml``;
 - ``resources/python/``: the slave module, its loader and every project module the slave
   imports (found by importing it here), at their paths in the repository, plus the robot
-  file and the controller core's shared library where those modules look for them;
+  file where those modules look for it;
 - ``resources/python.cfg``: the Python the binary starts when its host has none (this
   build's: its libpython, home and site-packages; docs/fmus.md says how to override).
 """
@@ -22,13 +22,12 @@ import sysconfig
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+REPO_ROOT = HERE.parents[1]
 sys.path[:0] = [str(HERE), str(HERE.parent / "common")]
 
 import rss6_plant_fmu as slave  # noqa: E402
-from controller.core import LIBRARY_PATH  # noqa: E402
 from fmi2_model_description import document_guid, model_description, scalar_variable  # noqa: E402
 from models.params import DEFAULT_ROBOT_FILE, load_robot  # noqa: E402
-from rss6.paths import REPO_ROOT  # noqa: E402
 
 STEP_S = 1e-3   # the plant's step in the default experiment (the loop's 1 ms)
 
@@ -126,8 +125,8 @@ def python_config() -> str:
 
 
 def stage_python(folder: Path) -> None:
-    """The slave, its loader, the project modules it imported, the robot file and the
-    controller core's library, at their repository paths under ``folder``."""
+    """The slave, its loader, the project modules it imported and the robot file, at their
+    repository paths under ``folder``."""
     folder.mkdir(parents=True)
     shutil.copy2(HERE / "rss6_plant_fmu.py", folder)
     shutil.copy2(HERE / "fmu_loader.py", folder)
@@ -137,7 +136,7 @@ def stage_python(folder: Path) -> None:
     project = sorted(f for f in files if f.is_relative_to(REPO_ROOT)
                      and not f.is_relative_to(environment)
                      and f.parent != HERE and f.parent != HERE.parent / "common")
-    for path in project + [DEFAULT_ROBOT_FILE.resolve(), LIBRARY_PATH.resolve()]:
+    for path in project + [DEFAULT_ROBOT_FILE.resolve()]:
         target = folder / path.relative_to(REPO_ROOT)
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(path, target)

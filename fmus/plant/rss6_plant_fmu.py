@@ -19,10 +19,9 @@ import json
 
 import numpy as np
 
-from controller.core import ControllerCore
 from models import mx64
 from models.params import load_robot
-from models.plant import Obstacle, Rss6PlantSim
+from models.plant import Obstacle, Rss6PlantSim, crank_angles
 
 # (base name, causality, size, FMI type, unit per element or one unit, description);
 # unit None for Integer. Value references: Real 1.., Integer 1001.., String 2001.., in order.
@@ -128,7 +127,7 @@ def parse_overrides(text: str) -> dict:
 def start_values(robot) -> dict[str, list]:
     """Start value of every parameter and input (the model description's and the C
     binary's): the home pose, and as goals the servo ticks of its cranks."""
-    home_ticks = mx64.position_register(ControllerCore(robot).ik(robot.home_pose)[6::3],
+    home_ticks = mx64.position_register(crank_angles(robot, robot.home_pose),
                                         mx64.ServoConstants.from_robot(robot))
     return {
         "substeps": [1], "obstacle_kind": [0], "obstacle_point": [0.0, 0.0, 0.0],

@@ -29,12 +29,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "common"))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "plant"))
 
-from controller.core import ControllerCore  # noqa: E402  (build time only: the home pose)
 from fmi2_model_description import (document_guid, element_names,  # noqa: E402
                                     model_description as document, scalar_variable)
 from models import mx64  # noqa: E402
 from models.params import N_LEGS, SCHEMA, load_robot  # noqa: E402
-from models.plant import body_frames, body_inertias  # noqa: E402
+from models.plant import body_frames, body_inertias, crank_angles  # noqa: E402
 from rss6_plant_fmu import STRINGS, VARIABLES, start_values  # noqa: E402  (the plant role's table)
 
 MODEL_NAME = "Rss6PlantMuJoCo"
@@ -72,8 +71,8 @@ def _quat(rotation: np.ndarray) -> np.ndarray:
 
 def mjcf(robot) -> str:
     """The MJCF document of the robot at its home pose (names are what the C plant looks up)."""
-    q_home = ControllerCore(robot).ik(robot.home_pose)
-    origins, rotations = body_frames(robot, q_home)
+    cranks_home = crank_angles(robot, robot.home_pose)
+    origins, rotations = body_frames(robot, robot.home_pose, cranks_home)
     inertias = body_inertias(robot, rotor_inertia=False)       # the rotor is the hinge's armature
     motor = mx64.MotorConstants.from_robot(robot)
     l1, l2 = float(robot["geometry.crank_length"]), float(robot["geometry.rod_length"])
@@ -99,7 +98,7 @@ def mjcf(robot) -> str:
         n = leg + 1
         lines += [
             f'    <body name="crank{n}" pos="{_fmt(origins[1 + leg])}" quat="{_fmt(_quat(crank_rotation))}">',
-            f'      <joint name="crank{n}" type="hinge" axis="0 -1 0" ref="{float(q_home[6 + 3 * leg])!r}"'
+            f'      <joint name="crank{n}" type="hinge" axis="0 -1 0" ref="{float(cranks_home[leg])!r}"'
             f' armature="{float(motor.reflected_inertia_kgm2)!r}"/>',
             f'      <inertial pos="{_fmt(crank_com)}" mass="{float(crank_mass)!r}" diaginertia="{_fmt(np.diag(crank_inertia))}"/>',
             f'      <geom name="crank{n}_tip" type="sphere" pos="{l1!r} 0 0" size="{PROBE_RADIUS_M!r}"/>',
@@ -219,12 +218,11 @@ def c_header(robot, starts, guid: str) -> str:
             "/* every other robot.toml key: built into the MJCF and the geometry below */",
             "static const char *const PM_FIXED_KEYS[] = {",
             *[f'    "{key}",' for key in SCHEMA if key not in C_KEYS], "    0};", ""]
-    q_home = ControllerCore(robot).ik(robot.home_pose)
     out += [f"static const double PM_BASE_POINTS_B[6][3] = {_c_rows(robot.base_points_B)};",
             "/* columns x_m, y_m, z_m of each motor frame, row-major 3x3 */",
             f"static const double PM_MOTOR_FRAMES_B[6][9] = {_c_rows(robot.motor_frames_B.reshape(6, 9))};",
             f"static const double PM_ANCHORS_P[6][3] = {_c_rows(robot.platform_anchors_P)};",
-            f"static const double PM_HOME_CRANK_RAD[6] = {_c_array(q_home[6::3])};",
+            f"static const double PM_HOME_CRANK_RAD[6] = {_c_array(crank_angles(robot, robot.home_pose))};",
             f"#define PM_CRANK_LENGTH_M {float(robot['geometry.crank_length'])!r}",
             f"#define PM_ROD_LENGTH_M {float(robot['geometry.rod_length'])!r}",
             f"#define PM_PROBE_RADIUS_M {PROBE_RADIUS_M!r}",
