@@ -18,7 +18,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from controller.core import ControllerCoreError, _Model, load_library
+from controller.core import (ControllerCoreError, _Model, load_library, settings_from_robot,
+                             settings_table)
 
 _D6 = ctypes.c_double * 6
 MAX_WAYPOINTS = 64
@@ -132,15 +133,7 @@ class _Output(ctypes.Structure):
                 ("waiting", ctypes.c_int)]
 
 
-class _SettingSpec(ctypes.Structure):
-    _fields_ = [("key", ctypes.c_char_p), ("index", ctypes.c_int), ("count", ctypes.c_int),
-                ("is_integer", ctypes.c_int), ("unit", ctypes.c_char_p),
-                ("description", ctypes.c_char_p)]
-
-
 _SIGNATURES = {
-    "rss6_cascade_settings_table": ([], ctypes.POINTER(_SettingSpec)),
-    "rss6_cascade_settings_count": ([], ctypes.c_int),
     "rss6_cascade_config_size": ([], ctypes.c_size_t),
     "rss6_cascade_size": ([], ctypes.c_size_t),
     "rss6_cascade_configure": ([ctypes.c_void_p, ctypes.c_void_p, ctypes.c_char_p,
@@ -189,33 +182,6 @@ def _vector6(values, name: str) -> np.ndarray:
     if array.shape != (6,):
         raise ValueError(f"{name}: expected 6 values, got shape {array.shape}")
     return array
-
-
-def settings_table() -> list[dict]:
-    """The C settings table: one dict per robot.toml key (key, index, count, is_integer,
-    units (list, one per element), description)."""
-    lib = _library()
-    table = lib.rss6_cascade_settings_table()
-    entries = []
-    row = 0
-    while table[row].key is not None:
-        spec = table[row]
-        units = spec.unit.decode().split(",")
-        entries.append({"key": spec.key.decode(), "index": spec.index, "count": spec.count,
-                        "is_integer": bool(spec.is_integer),
-                        "units": units * spec.count if len(units) == 1 else units,
-                        "description": spec.description.decode()})
-        row += 1
-    return entries
-
-
-def settings_from_robot(robot: Mapping[str, Any]) -> np.ndarray:
-    """The flat settings array (``rss6_cascade_settings_count()`` doubles) of a robot."""
-    settings = np.zeros(_library().rss6_cascade_settings_count())
-    for entry in settings_table():
-        values = np.atleast_1d(np.asarray(robot[entry["key"]], dtype=float))
-        settings[entry["index"]:entry["index"] + entry["count"]] = values
-    return settings
 
 
 class CascadeController:

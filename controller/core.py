@@ -1,8 +1,9 @@
 """Python binding of the controller's C core (``build/lib/librss6ctl.so``) through ctypes.
 
-:class:`ControllerCore` fills the C model (``rss6_model``, ``controller/include/rss6/model.h``)
-from a :class:`models.params.RobotParams` (the controller's nominal copy) and exposes the core
-functions on NumPy arrays. Every non-OK status of the core is raised as a subclass of
+:class:`ControllerCore` has the C core fill its model (``rss6_model``,
+``controller/include/rss6/model.h``) from a mapping of robot.toml's dotted keys (the
+controller's nominal copy; ``models.params.load_robot()`` gives one) through the settings
+table, as the controller FMU does, and exposes the core functions on NumPy arrays. Every non-OK status of the core is raised as a subclass of
 :class:`ControllerCoreError` whose message names the pose, leg and joint concerned.
 
 Dimensions: pose y (6) ``[x, y, z, roll, pitch, yaw]`` in m and rad; spanning-tree
@@ -73,7 +74,8 @@ _Mat3 = (ctypes.c_double * 3) * 3
 
 
 class _Model(ctypes.Structure):
-    """Mirror of ``rss6_model``; its size is checked against ``rss6_model_size()``."""
+    """Mirror of ``rss6_model``, checked field by field against ``rss6_model_layout()``
+    (names, offsets, sizes, element types) and in size against ``rss6_model_size()``."""
 
     _fields_ = [
         ("base_points_B", _Vec3 * N_LEGS),
@@ -101,6 +103,47 @@ class _Model(ctypes.Structure):
         ("rotor_inertia_reflected_kgm2", ctypes.c_double),
         ("gravity_B_mps2", _Vec3),
     ]
+
+
+class _FieldLayout(ctypes.Structure):
+    """Mirror of ``rss6_field_layout``."""
+
+    _fields_ = [("name", ctypes.c_char_p), ("offset", ctypes.c_size_t),
+                ("size", ctypes.c_size_t), ("type", ctypes.c_char)]
+
+
+class _SettingSpec(ctypes.Structure):
+    """Mirror of ``rss6_setting_spec``."""
+
+    _fields_ = [("key", ctypes.c_char_p), ("index", ctypes.c_int), ("count", ctypes.c_int),
+                ("is_integer", ctypes.c_int), ("unit", ctypes.c_char_p),
+                ("description", ctypes.c_char_p)]
+
+
+def _element_type(field_type) -> bytes:
+    """The ctypes type code of an array field's elements (``b"d"``, ``b"i"``)."""
+    while issubclass(field_type, ctypes.Array):
+        field_type = field_type._type_
+    return field_type._type_.encode()
+
+
+def check_mirror(mirror: type[ctypes.Structure], layout, struct_name: str) -> None:
+    """Raise :class:`ControllerCoreError` unless the ctypes ``mirror`` has the C struct's
+    fields (``layout``: a pointer to ``rss6_field_layout`` entries ending in name NULL) in
+    the same order, at the same offsets, of the same sizes and element types."""
+    in_c = []
+    while layout[len(in_c)].name is not None:
+        entry = layout[len(in_c)]
+        in_c.append((entry.name.decode(), entry.offset, entry.size, entry.type))
+    in_python = [(name, getattr(mirror, name).offset, getattr(mirror, name).size,
+                  _element_type(field_type)) for name, field_type in mirror._fields_]
+    for c_field, python_field in zip(in_c + [None] * len(in_python),
+                                     in_python + [None] * len(in_c)):
+        if c_field != python_field:
+            raise ControllerCoreError(
+                f"{struct_name}: C has field {c_field} (name, offset, size, type) where "
+                f"{mirror.__module__}.{mirror.__name__} has {python_field}; rebuild with "
+                "`make setup`, or make the mirror follow the header")
 
 
 class _ForceMonitorResult(ctypes.Structure):
@@ -158,6 +201,14 @@ def load_library() -> ctypes.CDLL:
     lib.rss6_data_failure.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_int),
                                       ctypes.POINTER(ctypes.c_int)]
     lib.rss6_data_failure.restype = None
+    lib.rss6_cascade_settings_table.argtypes = []
+    lib.rss6_cascade_settings_table.restype = ctypes.POINTER(_SettingSpec)
+    lib.rss6_cascade_settings_count.argtypes = []
+    lib.rss6_cascade_settings_count.restype = ctypes.c_int
+    lib.rss6_cascade_model.argtypes = [ctypes.c_void_p, _DOUBLES]
+    lib.rss6_cascade_model.restype = None
+    lib.rss6_model_layout.argtypes = []
+    lib.rss6_model_layout.restype = ctypes.POINTER(_FieldLayout)
     for name in ("rss6_model_size", "rss6_data_size"):
         getattr(lib, name).argtypes = []
         getattr(lib, name).restype = ctypes.c_size_t
@@ -165,49 +216,54 @@ def load_library() -> ctypes.CDLL:
         raise ControllerCoreError(
             f"{LIBRARY_PATH}: rss6_model is {lib.rss6_model_size()} bytes in C but "
             f"{ctypes.sizeof(_Model)} in controller/core.py; rebuild with `make setup`")
+    check_mirror(_Model, lib.rss6_model_layout(), "rss6_model")
     return lib
 
 
+def settings_table() -> list[dict]:
+    """The C settings table (``rss6_cascade_settings_table``): one dict per robot.toml key
+    (key, index, count, is_integer, units (list, one per element), description)."""
+    table = load_library().rss6_cascade_settings_table()
+    entries = []
+    row = 0
+    while table[row].key is not None:
+        spec = table[row]
+        units = spec.unit.decode().split(",")
+        entries.append({"key": spec.key.decode(), "index": spec.index, "count": spec.count,
+                        "is_integer": bool(spec.is_integer),
+                        "units": units * spec.count if len(units) == 1 else units,
+                        "description": spec.description.decode()})
+        row += 1
+    return entries
+
+
+def settings_from_robot(robot: Mapping[str, Any]) -> np.ndarray:
+    """The flat settings array (``rss6_cascade_settings_count()`` doubles) of a robot."""
+    settings = np.zeros(load_library().rss6_cascade_settings_count())
+    for entry in settings_table():
+        values = np.atleast_1d(np.asarray(robot[entry["key"]], dtype=float))
+        settings[entry["index"]:entry["index"] + entry["count"]] = values
+    return settings
+
+
 def model_from_robot(robot: Mapping[str, Any], include_rotor_inertia: bool = True) -> _Model:
-    """Fill the C model struct from validated robot parameters (SI, angles in rad).
+    """The C model of a robot, filled by the C core from the robot's settings array
+    (``rss6_cascade_model``: the one path from robot.toml to ``rss6_model``, the controller
+    FMU's too).
 
     Parameters
     ----------
-    robot : RobotParams
-        The controller's nominal robot.
+    robot : mapping
+        The controller's nominal robot: robot.toml's dotted keys to values.
     include_rotor_inertia : bool
         Add the reflected rotor inertia N² J_rotor to each crank joint.
     """
+    settings = settings_from_robot(robot)
+    if not include_rotor_inertia:
+        rotor = next(e for e in settings_table() if e["key"] == "motor.rotor_inertia")
+        settings[rotor["index"]] = 0.0
     model = _Model()
-    np.ctypeslib.as_array(model.base_points_B)[:] = robot.base_points_B
-    np.ctypeslib.as_array(model.motor_frames_B)[:] = robot.motor_frames_B
-    np.ctypeslib.as_array(model.platform_anchors_P)[:] = robot.platform_anchors_P
-    model.crank_length_m = robot["geometry.crank_length"]
-    model.rod_length_m = robot["geometry.rod_length"]
-    model.elbow = int(robot["geometry.elbow"])
-    for field, key in (("crank_angle_limits_rad", "limits.crank_angle_deg"),
-                       ("elbow_angle_limits_rad", "limits.elbow_angle_deg"),
-                       ("rod_tilt_limits_rad", "limits.rod_tilt_deg")):
-        getattr(model, field)[:] = np.radians(robot.array(key)).tolist()
-    model.platform_joint_cone_rad = math.radians(robot["limits.platform_joint_cone_deg"])
-    model.singularity_cond_max = robot["limits.singularity_cond_max"]
-    model.characteristic_length_m = robot["geometry.characteristic_length"]
-    model.platform_mass_kg = robot["inertia.platform.mass"]
-    model.platform_com_P_m[:] = robot.array("inertia.platform.com").tolist()
-    ixx, iyy, izz, ixy, ixz, iyz = robot["inertia.platform.inertia"]
-    np.ctypeslib.as_array(model.platform_inertia_P_kgm2)[:] = [
-        [ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]
-    model.crank_mass_kg = robot["inertia.crank.mass"]
-    model.crank_com_along_m = robot["inertia.crank.com_along"]
-    model.crank_inertia_kgm2[:] = robot.array("inertia.crank.inertia").tolist()
-    model.rod_mass_kg = robot["inertia.rod.mass"]
-    model.rod_com_along_m = robot["inertia.rod.com_along"]
-    model.rod_inertia_axial_kgm2 = robot["inertia.rod.inertia_axial"]
-    model.rod_inertia_transverse_kgm2 = robot["inertia.rod.inertia_transverse"]
-    model.rotor_inertia_reflected_kgm2 = (
-        robot["motor.rotor_inertia"] * robot["motor.gear_ratio"] ** 2
-        if include_rotor_inertia else 0.0)
-    model.gravity_B_mps2[:] = robot.array("gravity.vector").tolist()
+    load_library().rss6_cascade_model(ctypes.byref(model), settings)
     return model
 
 
@@ -223,8 +279,8 @@ class ControllerCore:
 
     Parameters
     ----------
-    robot : RobotParams
-        Nominal robot parameters (``models.params.load_robot()``).
+    robot : mapping
+        Nominal robot parameters: robot.toml's dotted keys (``models.params.load_robot()``).
     include_rotor_inertia : bool, optional
         Model the reflected rotor inertia at each crank (default True).
 
@@ -241,7 +297,7 @@ class ControllerCore:
         self.robot = robot
         self._model = model_from_robot(robot, include_rotor_inertia)
         if self._lib.rss6_model_check(ctypes.byref(self._model)) != 0:
-            raise BadModel(f"robot parameters from {robot.source} are not valid for the C "
+            raise BadModel(f"robot parameters from {getattr(robot, 'source', 'the mapping')} are not valid for the C "
                            "controller model (lengths, masses, limits, inertias, motor frames)")
         self._data = ctypes.create_string_buffer(self._lib.rss6_data_size())
         self._lib.rss6_data_init(self._data)

@@ -11,7 +11,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy import calloc, free
 from fmpy.util import read_csv, write_csv
 from fmpy.validation import validate_fmu
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 from controller.cascade import CascadeController, Mode
 from controller.core import ControllerCore, model_from_robot
@@ -62,16 +62,23 @@ def test_parameter_start_values_equal_robot_toml():
     assert checked > 100
 
 
-def test_nominal_model_built_in_c_equals_the_core_binding():
+def test_nominal_model_of_the_fmu_is_the_core_binding_s_and_the_plant_s_geometry():
+    # One path from robot.toml to rss6_model (the settings table, rss6_cascade_model) for the
+    # FMU's cascade and the Python binding; the plant derives its legs on its own
+    # (models.params.derive_leg_geometry), and the two derivations agree.
     from_c = CascadeController(ROBOT).model()
-    from_python = model_from_robot(ROBOT)
+    from_binding = model_from_robot(ROBOT)
     for field, _ in from_c._fields_:
-        a, b = getattr(from_c, field), getattr(from_python, field)
+        a, b = getattr(from_c, field), getattr(from_binding, field)
         if isinstance(a, (int, float)):
-            assert a == pytest.approx(b, rel=1e-15, abs=1e-15), field
+            assert a == b, field
         else:
-            assert_allclose(np.ctypeslib.as_array(a), np.ctypeslib.as_array(b), rtol=0,
-                            atol=1e-15, err_msg=field)
+            assert_array_equal(np.ctypeslib.as_array(a), np.ctypeslib.as_array(b), err_msg=field)
+    for field in ("base_points_B", "motor_frames_B", "platform_anchors_P"):
+        assert_allclose(np.ctypeslib.as_array(getattr(from_c, field)), getattr(ROBOT, field),
+                        rtol=0, atol=1e-15, err_msg=field)
+    assert from_c.crank_length_m == ROBOT["geometry.crank_length"]
+    assert from_c.rod_length_m == ROBOT["geometry.rod_length"]
 
 
 def _p_loop_stiffness_Nm_per_rad():

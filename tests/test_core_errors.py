@@ -1,4 +1,6 @@
 """Controller core bad input: each failure is a named exception with a clear message."""
+import ctypes
+
 import numpy as np
 import pytest
 
@@ -128,3 +130,22 @@ def test_missing_library_says_to_build(robot, monkeypatch, tmp_path):
     monkeypatch.setattr(core_module, "LIBRARY_PATH", tmp_path / "librss6ctl.so")
     with pytest.raises(LibraryNotBuilt, match="make setup"):
         ControllerCore(robot)
+
+
+def test_the_model_mirror_is_checked_field_by_field():
+    # Two fields of one size swapped, or an int read as a float: the sizes alone agree.
+    lib = core_module.load_library()
+    fields = list(core_module._Model._fields_)
+    swapped = fields[:3] + [fields[4], fields[3]] + fields[5:]        # l1 and l2
+    retyped = [(name, ctypes.c_float if name == "elbow" else kind) for name, kind in fields]
+    for changed, name in ((swapped, "rod_length_m"), (retyped, "elbow")):
+        mirror = type("Mirror", (ctypes.Structure,), {"_fields_": changed})
+        assert ctypes.sizeof(mirror) == lib.rss6_model_size()
+        with pytest.raises(ControllerCoreError, match=name):
+            core_module.check_mirror(mirror, lib.rss6_model_layout(), "rss6_model")
+
+
+def test_a_plain_mapping_of_robot_keys_configures_the_core(robot):
+    pose = robot.home_pose + np.array([0.01, 0.0, 0.0, 0.0, 0.02, 0.0])
+    np.testing.assert_array_equal(ControllerCore(dict(robot.values)).ik(pose),
+                                  ControllerCore(robot).ik(pose))

@@ -115,7 +115,8 @@ size_t rss6_cascade_size(void)
 static const double DEG = 3.14159265358979323846 / 180.0;
 
 /* Motor points, frames and platform anchors from the design (docs/conventions.md, Legs;
- * the same derivation as models/params.py derive_leg_geometry, cross-checked in tests). */
+ * the plant derives its own in models/params.py derive_leg_geometry, cross-checked in
+ * tests/test_controller_fmu.py). */
 static void derive_geometry(rss6_model *model, const double *s)
 {
     for (int leg = 0; leg < RSS6_N_LEGS; ++leg) {
@@ -170,6 +171,12 @@ static void fill_model(rss6_model *m, const double *s)
     m->rod_inertia_axial_kgm2 = s[S_ROD_AXIAL];
     m->rod_inertia_transverse_kgm2 = s[S_ROD_TRANSVERSE];
     m->rotor_inertia_reflected_kgm2 = s[S_ROTOR_INERTIA] * s[S_GEAR_RATIO] * s[S_GEAR_RATIO];
+}
+
+void rss6_cascade_model(rss6_model *model, const double *settings)
+{
+    memset(model, 0, sizeof *model);
+    fill_model(model, settings);
 }
 
 static int fill_trajectory(rss6_trajectory *tr, const double *s, const char *kind,

@@ -171,6 +171,28 @@ void rss6_data_failure(const rss6_data *data, int *leg_out, int *joint_out)
     *joint_out = data->fail_joint;
 }
 
+#define RSS6_FIELD(field, type) \
+    {#field, offsetof(rss6_model, field), sizeof(((rss6_model *)0)->field), type}
+static const rss6_field_layout MODEL_LAYOUT[] = {
+    RSS6_FIELD(base_points_B, 'd'), RSS6_FIELD(motor_frames_B, 'd'),
+    RSS6_FIELD(platform_anchors_P, 'd'), RSS6_FIELD(crank_length_m, 'd'),
+    RSS6_FIELD(rod_length_m, 'd'), RSS6_FIELD(elbow, 'i'),
+    RSS6_FIELD(crank_angle_limits_rad, 'd'), RSS6_FIELD(elbow_angle_limits_rad, 'd'),
+    RSS6_FIELD(rod_tilt_limits_rad, 'd'), RSS6_FIELD(platform_joint_cone_rad, 'd'),
+    RSS6_FIELD(singularity_cond_max, 'd'), RSS6_FIELD(characteristic_length_m, 'd'),
+    RSS6_FIELD(platform_mass_kg, 'd'), RSS6_FIELD(platform_com_P_m, 'd'),
+    RSS6_FIELD(platform_inertia_P_kgm2, 'd'), RSS6_FIELD(crank_mass_kg, 'd'),
+    RSS6_FIELD(crank_com_along_m, 'd'), RSS6_FIELD(crank_inertia_kgm2, 'd'),
+    RSS6_FIELD(rod_mass_kg, 'd'), RSS6_FIELD(rod_com_along_m, 'd'),
+    RSS6_FIELD(rod_inertia_axial_kgm2, 'd'), RSS6_FIELD(rod_inertia_transverse_kgm2, 'd'),
+    RSS6_FIELD(rotor_inertia_reflected_kgm2, 'd'), RSS6_FIELD(gravity_B_mps2, 'd'),
+    {NULL, 0, 0, 0}};
+
+const rss6_field_layout *rss6_model_layout(void)
+{
+    return MODEL_LAYOUT;
+}
+
 size_t rss6_model_size(void)
 {
     return sizeof(rss6_model);

@@ -21,7 +21,7 @@ from xml.sax.saxutils import quoteattr
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "common"))
 
-from controller.cascade import settings_from_robot, settings_table  # noqa: E402
+from controller.core import settings_from_robot, settings_table  # noqa: E402
 from fmi2_model_description import (document_guid, element_names, model_description as document,  # noqa: E402
                                     scalar_variable)
 from models.params import load_robot  # noqa: E402

@@ -120,6 +120,10 @@ typedef struct rss6_cascade_output {
     int waiting;                /* 1: no valid measurement yet, the start goals are held */
 } rss6_cascade_output;
 
+/* The nominal model alone from a settings array, as rss6_cascade_configure fills it (the one
+ * path from robot.toml to rss6_model; rss6_model_check says whether it is physical). */
+void rss6_cascade_model(rss6_model *model, const double *settings);
+
 /* Build and validate the config from a settings array (rss6_cascade_settings_count()
  * doubles, filled from robot.toml by key). 0 on success; 1 and a message naming the bad
  * setting otherwise. `waypoint_file` may be NULL or "" unless the kind is "waypoints". */

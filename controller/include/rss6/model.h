@@ -167,4 +167,15 @@ void rss6_data_failure(const rss6_data *data, int *leg_out, int *joint_out);
 size_t rss6_model_size(void);
 size_t rss6_data_size(void);
 
+/* One field of rss6_model, for bindings that mirror the struct field by field. */
+typedef struct rss6_field_layout {
+    const char *name;   /* the field's name in rss6_model */
+    size_t offset;      /* bytes from the start of the struct */
+    size_t size;        /* bytes, the whole array for an array field */
+    char type;          /* element type: 'd' double, 'i' int */
+} rss6_field_layout;
+
+/* rss6_model's fields in declaration order, terminated by an entry with name NULL. */
+const rss6_field_layout *rss6_model_layout(void);
+
 #endif
