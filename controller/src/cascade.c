@@ -523,13 +523,11 @@ static rss6_status monitor_period(const rss6_cascade_config *config, rss6_cascad
 }
 
 /* The pose this period's mode wants, and the pose acceleration u assumes next period. */
-static void wanted_pose(const rss6_cascade_config *config, rss6_cascade *cascade,
-                        rss6_mode before, double pose[6], double rate[6], double acc[6])
+/* The mode transitions' bookkeeping, once per period before the pose: where a stop holds,
+ * the residual the resume ramp fades, the impedance state a compliant phase starts from. */
+static void enter_mode(rss6_cascade *cascade, rss6_mode before)
 {
-    memset(rate, 0, 6 * sizeof *rate);
-    memset(acc, 0, 6 * sizeof *acc);
     rss6_mode mode = cascade->monitor.mode;
-    static const double NO_WRENCH[6] = {0};
     if (before == RSS6_MODE_TRACKING && mode != RSS6_MODE_TRACKING) {
         /* Recovery returns to where the resumed path starts, not to the last command (that
          * was lead_time ahead): the hand-over back to TRACKING does not step the command. */
@@ -553,67 +551,112 @@ static void wanted_pose(const rss6_cascade_config *config, rss6_cascade *cascade
             cascade->impedance.deviation[j] = cascade->stop_pose[j] - cascade->hold_pose[j];
         }
     }
+}
+
+/* Trajectory time: periods in TRACKING minus the time the resume ramps took. After a stop
+ * the clock restarts from rest, its rate s(r) the quintic 0 -> 1 over blend_in_time (r = time
+ * since resume / blend_in_time), so the path resumes at rest and C2 instead of at its full
+ * speed (a speed step the monitor took for a collision). Returns t; sigma and sigma_rate are
+ * s and ds/dt (1 and 0 outside a ramp). */
+static double trajectory_time(const rss6_cascade_config *config, rss6_cascade *cascade,
+                              rss6_mode before, double *sigma, double *sigma_rate)
+{
+    double h = config->period_s, ramp_s = config->trajectory.blend_in_s;
+    if (before != RSS6_MODE_TRACKING && ramp_s > 0.0) {
+        cascade->resume_ticks = 0;
+        cascade->resuming = 1;
+        cascade->resume_origin_s = cascade->path_time_s; /* at hold_pose */
+    }
+    double t = (double)cascade->trajectory_ticks * h - cascade->trajectory_offset_s;
+    *sigma = 1.0;
+    *sigma_rate = 0.0;
+    if (cascade->resuming) {
+        double r = (double)cascade->resume_ticks * h / ramp_s;
+        if (r >= 1.0) {
+            /* the ramp covered half its time; the clock goes on from there */
+            cascade->resuming = 0;
+            cascade->trajectory_offset_s = (double)cascade->trajectory_ticks * h
+                                           - (cascade->resume_origin_s + 0.5 * ramp_s);
+            t = cascade->resume_origin_s + 0.5 * ramp_s;
+        } else {
+            *sigma = r * r * r * (10.0 + r * (-15.0 + 6.0 * r));
+            *sigma_rate = 30.0 * r * r * (1.0 - r) * (1.0 - r) / ramp_s;
+            t = cascade->resume_origin_s + ramp_s * r * r * r * r * (2.5 + r * (-3.0 + r));
+            ++cascade->resume_ticks;
+        }
+    }
+    return t;
+}
+
+/* TRACKING: the trajectory lead_time ahead on the (resume-ramped) clock, the ramp's residual
+ * faded in; the path point now is kept for a stop, its acceleration for the model. */
+static void tracking_pose(const rss6_cascade_config *config, rss6_cascade *cascade,
+                          rss6_mode before, double pose[6], double rate[6], double acc[6])
+{
+    double sigma, sigma_rate;
+    double t = trajectory_time(config, cascade, before, &sigma, &sigma_rate);
+    double ref_pose[6], ref_rate[6], ref_acc[6];
+    rss6_trajectory_eval(&config->trajectory, t + sigma * config->lead_s, pose, ref_rate,
+                         ref_acc);
+    double fade = cascade->resuming ? 1.0 - sigma : 0.0; /* of the resume residual */
+    for (int j = 0; j < 6; ++j) {
+        pose[j] += fade * cascade->resume_residual[j];
+        rate[j] = sigma * ref_rate[j];
+        acc[j] = sigma * sigma * ref_acc[j] + sigma_rate * ref_rate[j];
+    }
+    rss6_trajectory_eval(&config->trajectory, t, ref_pose, ref_rate, ref_acc);
+    cascade->path_time_s = t;
+    memcpy(cascade->path_pose, ref_pose, sizeof cascade->path_pose);
+    for (int j = 0; j < 6; ++j) {
+        cascade->model_acc[j] = sigma * sigma * ref_acc[j] + sigma_rate * ref_rate[j];
+    }
+    ++cascade->trajectory_ticks;
+}
+
+/* COMPLIANT (under the estimated wrench) and RECOVERING (no wrench): one impedance step about
+ * hold_pose. */
+static void impedance_pose(const rss6_cascade_config *config, rss6_cascade *cascade,
+                           double pose[6])
+{
+    static const double NO_WRENCH[6] = {0};
+    rss6_impedance_step(&config->impedance, &cascade->impedance,
+                        cascade->monitor.mode == RSS6_MODE_COMPLIANT ? cascade->wrench
+                                                                     : NO_WRENCH);
+    for (int j = 0; j < 6; ++j) {
+        pose[j] = cascade->hold_pose[j] + cascade->impedance.deviation[j];
+    }
+    /* Not the impedance acceleration: u would then depend on last period's w_e, a loop of
+     * gain (model task inertia / M) that diverges for small M. With 0, the robot's own
+     * inertia adds to M (docs/controller.md). */
+    memset(cascade->model_acc, 0, sizeof cascade->model_acc);
+}
+
+/* COLLISION_STOP and FAULT: hold stop_pose (in a stop, yield while the force lasts and hold
+ * where it leaves the platform). */
+static void held_pose(rss6_cascade *cascade, double pose[6])
+{
+    if (cascade->monitor.mode == RSS6_MODE_COLLISION_STOP && cascade->monitor.force_present) {
+        memcpy(cascade->stop_pose, cascade->measured_pose, sizeof cascade->stop_pose);
+    }
+    memcpy(pose, cascade->stop_pose, sizeof cascade->stop_pose);
+    memset(cascade->model_acc, 0, sizeof cascade->model_acc);
+}
+
+/* The pose this period wants, with its rate and acceleration (0 outside TRACKING): the mode
+ * transitions' bookkeeping, then the mode's own pose. */
+static void wanted_pose(const rss6_cascade_config *config, rss6_cascade *cascade,
+                        rss6_mode before, double pose[6], double rate[6], double acc[6])
+{
+    memset(rate, 0, 6 * sizeof *rate);
+    memset(acc, 0, 6 * sizeof *acc);
+    enter_mode(cascade, before);
+    rss6_mode mode = cascade->monitor.mode;
     if (mode == RSS6_MODE_TRACKING) {
-        /* Trajectory time: periods in TRACKING minus the time the resume ramps took. After a
-         * stop the clock restarts from rest, its rate s(r) the quintic 0 -> 1 over
-         * blend_in_time (r = time since resume / blend_in_time), so the path resumes at rest
-         * and C2 instead of at its full speed (a speed step the monitor took for a collision). */
-        double h = config->period_s, ramp_s = config->trajectory.blend_in_s;
-        if (before != RSS6_MODE_TRACKING && ramp_s > 0.0) {
-            cascade->resume_ticks = 0;
-            cascade->resuming = 1;
-            cascade->resume_origin_s = cascade->path_time_s; /* at hold_pose */
-        }
-        double t = (double)cascade->trajectory_ticks * h - cascade->trajectory_offset_s;
-        double sigma = 1.0, sigma_rate = 0.0;
-        if (cascade->resuming) {
-            double r = (double)cascade->resume_ticks * h / ramp_s;
-            if (r >= 1.0) {
-                /* the ramp covered half its time; the clock goes on from there */
-                cascade->resuming = 0;
-                cascade->trajectory_offset_s = (double)cascade->trajectory_ticks * h
-                                               - (cascade->resume_origin_s + 0.5 * ramp_s);
-                t = cascade->resume_origin_s + 0.5 * ramp_s;
-            } else {
-                sigma = r * r * r * (10.0 + r * (-15.0 + 6.0 * r));
-                sigma_rate = 30.0 * r * r * (1.0 - r) * (1.0 - r) / ramp_s;
-                t = cascade->resume_origin_s + ramp_s * r * r * r * r * (2.5 + r * (-3.0 + r));
-                ++cascade->resume_ticks;
-            }
-        }
-        double ref_pose[6], ref_rate[6], ref_acc[6];
-        rss6_trajectory_eval(&config->trajectory, t + sigma * config->lead_s, pose, ref_rate,
-                             ref_acc);
-        double fade = cascade->resuming ? 1.0 - sigma : 0.0; /* of the resume residual */
-        for (int j = 0; j < 6; ++j) {
-            pose[j] += fade * cascade->resume_residual[j];
-            rate[j] = sigma * ref_rate[j];
-            acc[j] = sigma * sigma * ref_acc[j] + sigma_rate * ref_rate[j];
-        }
-        rss6_trajectory_eval(&config->trajectory, t, ref_pose, ref_rate, ref_acc);
-        cascade->path_time_s = t;
-        memcpy(cascade->path_pose, ref_pose, sizeof cascade->path_pose);
-        for (int j = 0; j < 6; ++j) {
-            cascade->model_acc[j] = sigma * sigma * ref_acc[j] + sigma_rate * ref_rate[j];
-        }
-        ++cascade->trajectory_ticks;
+        tracking_pose(config, cascade, before, pose, rate, acc);
     } else if (mode == RSS6_MODE_COMPLIANT || mode == RSS6_MODE_RECOVERING) {
-        rss6_impedance_step(&config->impedance, &cascade->impedance,
-                            mode == RSS6_MODE_COMPLIANT ? cascade->wrench : NO_WRENCH);
-        for (int j = 0; j < 6; ++j) {
-            pose[j] = cascade->hold_pose[j] + cascade->impedance.deviation[j];
-        }
-        /* Not the impedance acceleration: u would then depend on last period's w_e, a loop
-         * of gain (model task inertia / M) that diverges for small M. With 0, the robot's
-         * own inertia adds to M (docs/controller.md). */
-        memset(cascade->model_acc, 0, sizeof cascade->model_acc);
+        impedance_pose(config, cascade, pose);
     } else {
-        if (mode == RSS6_MODE_COLLISION_STOP && cascade->monitor.force_present) {
-            /* yield while the force lasts, hold where it leaves the platform */
-            memcpy(cascade->stop_pose, cascade->measured_pose, sizeof cascade->stop_pose);
-        }
-        memcpy(pose, cascade->stop_pose, sizeof cascade->stop_pose);
-        memset(cascade->model_acc, 0, sizeof cascade->model_acc);
+        held_pose(cascade, pose);
     }
 }
 

@@ -7,8 +7,14 @@ inputs are read just before it steps, so it sees outputs its predecessors produc
 or all at once (Jacobi: every due slave's inputs are read first, then all step).
 
 Each slave's outputs that anything needs (a connection or the recorder) are read in one group
-after each of its steps into a buffer; connections copy from those buffers. The recorder takes a
-row every ``record_every`` ticks: outputs as they are at ``t_n``, inputs as applied from ``t_n``.
+after each of its steps into a buffer; connections copy from those buffers. The recorder
+(``cosim.master.recorder``) takes a row every ``record_every`` ticks: outputs as they are at
+``t_n``, inputs as applied from ``t_n``; in real time a timer paces the ticks.
+
+``Execution.run`` in named steps: ``_set_up`` and ``_start`` the slaves, ``_step_until`` the
+stop tick (per tick: a row if due, the algorithm's tick of the due slaves through
+``_step_slave``, the timer, the progress), a last row, then every slave's end; a failure
+becomes ``_failure``'s SimulationError with the rows so far.
 """
 from __future__ import annotations
 
@@ -20,6 +26,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from cosim.master.errors import SimulationError
+from cosim.master.recorder import RealTimeTimer, Recorder, record_dtype
 from cosim.master.slave import Slave, VariableGroup
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
@@ -342,84 +349,104 @@ class Execution:
         """
         algorithm = algorithm or FixedStepAlgorithm()
         ordered = algorithm.arrange(self._bindings)
-        h = self.base_step_s
-        rows: list[tuple] = []
         columns = self._record_columns()
+        recorder = Recorder(record_dtype([(q, kind) for q, _, _, kind in columns]))
+        timer = RealTimeTimer(self.base_step_s) if realtime else None
         report = RunReport(results=np.zeros(0), ticks=0, wall_time_s=0.0)
-        tick = 0
-        current = ordered[0] if ordered else None
-
-        def step(binding: _Binding, t_s: float, dt_s: float) -> None:
-            nonlocal current
-            current = binding
-            started = wallclock.perf_counter()
-            binding.slave.do_step(start_time_s + t_s, dt_s)
-            binding.step_wall_time_s += wallclock.perf_counter() - started
-            # outputs are read when a consumer or the recorder needs them, not after every
-            # step: a slave stepping faster than its readers is read only as often as they
-            binding.outputs_stale = binding.output_group is not None
-            binding.recorded_stale = binding.recorded_group is not None
-
+        self._start_time_s, self._tick = start_time_s, 0
+        self._current = ordered[0] if ordered else None
         try:
-            for binding in ordered:
-                current = binding
-                binding.slave.setup(start_time_s, start_time_s + stop_tick * h,
-                                    self._parameters[binding.name])
-            for binding in ordered:
-                current = binding
-                self._resolve(binding)
-                binding.slave.start()
-                if binding.output_group is not None:
-                    binding.output_values = binding.slave.get(binding.output_group)
-                    if algorithm.initial_outputs == "zero":
-                        binding.output_values = [type(v)(0) for v in binding.output_values]
-                if binding.recorded_group is not None:
-                    binding.recorded_values = binding.slave.get(binding.recorded_group)
-                if binding.input_group is not None:
-                    binding.input_values = binding.slave.get(binding.input_group)
-            for binding in ordered:
-                _compile_inputs(binding)
+            self._set_up(ordered, start_time_s + stop_tick * self.base_step_s)
+            self._start(ordered, algorithm)
             accessors = self._accessors(columns)
-            schedule = algorithm.schedule(ordered)
-            cycle = len(schedule)
             wall_start = wallclock.perf_counter()
-            progress_every = max(1, stop_tick // 100)
-            while tick < stop_tick:
-                record_now = tick % self._record_every == 0
-                if record_now:
-                    outputs = self._snapshot(ordered)
-                algorithm.do_tick(tick, h, schedule[tick % cycle], step)
-                if record_now:
-                    rows.append(self._row(start_time_s + tick * h, accessors, outputs))
-                tick += 1
-                if realtime:
-                    lateness = wallclock.perf_counter() - wall_start - tick * h
-                    if lateness > 0.0:
-                        if lateness > h:
-                            report.overruns += 1
-                        report.max_lateness_s = max(report.max_lateness_s, lateness)
-                    else:
-                        wallclock.sleep(-lateness)
-                if progress is not None and tick % progress_every == 0:
-                    progress(tick, stop_tick)
-            rows.append(self._row(start_time_s + tick * h, accessors, self._snapshot(ordered)))
+            self._step_until(stop_tick, ordered, algorithm, recorder, accessors, timer, progress)
+            recorder.append(self._row(start_time_s + self._tick * self.base_step_s, accessors,
+                                      self._snapshot(ordered)))
             report.wall_time_s = wallclock.perf_counter() - wall_start
         except Exception as error:  # noqa: BLE001 - any failure ends the run, results kept
-            reason = f"{type(error).__name__}: {error}"
-            log = getattr(current.slave, "last_log", None) if current is not None else None
-            if log is not None and log():
-                reason += "\nlast FMU log messages:\n" + log()
-            raise SimulationError(current.name if current else "?", tick,
-                                  start_time_s + tick * h, reason,
-                                  results=self._to_array(columns, rows)) from error
+            raise self._failure(error, recorder) from error
         finally:
             for binding in ordered:
                 binding.slave.end()
-        report.results = self._to_array(columns, rows)
-        report.ticks = tick
+        report.results = recorder.results()
+        report.ticks = self._tick
+        if timer is not None:
+            report.overruns, report.max_lateness_s = timer.overruns, timer.max_lateness_s
         report.step_wall_time_s = {b.name: b.step_wall_time_s for b in ordered}
         report.exchange_wall_time_s = {b.name: b.exchange_wall_time_s for b in ordered}
         return report
+
+    def _set_up(self, ordered: list[_Binding], stop_time_s: float) -> None:
+        """Every slave's setup with its start parameters."""
+        for binding in ordered:
+            self._current = binding
+            binding.slave.setup(self._start_time_s, stop_time_s, self._parameters[binding.name])
+
+    def _start(self, ordered: list[_Binding], algorithm: FixedStepAlgorithm) -> None:
+        """Resolve every slave's groups, start it, read its first values; plan the inputs."""
+        for binding in ordered:
+            self._current = binding
+            self._resolve(binding)
+            binding.slave.start()
+            if binding.output_group is not None:
+                binding.output_values = binding.slave.get(binding.output_group)
+                if algorithm.initial_outputs == "zero":
+                    binding.output_values = [type(v)(0) for v in binding.output_values]
+            if binding.recorded_group is not None:
+                binding.recorded_values = binding.slave.get(binding.recorded_group)
+            if binding.input_group is not None:
+                binding.input_values = binding.slave.get(binding.input_group)
+        for binding in ordered:
+            _compile_inputs(binding)
+
+    def _step_slave(self, binding: _Binding, t_s: float, dt_s: float) -> None:
+        """One slave's do_step from ``t_s`` (relative to the start), timed; its outputs marked
+        stale: they are read when a consumer or the recorder needs them, not after every step
+        (a slave stepping faster than its readers is read only as often as they)."""
+        self._current = binding
+        started = wallclock.perf_counter()
+        binding.slave.do_step(self._start_time_s + t_s, dt_s)
+        binding.step_wall_time_s += wallclock.perf_counter() - started
+        binding.outputs_stale = binding.output_group is not None
+        binding.recorded_stale = binding.recorded_group is not None
+
+    def _step_until(self, stop_tick: int, ordered: list[_Binding],
+                    algorithm: FixedStepAlgorithm, recorder: Recorder, accessors,
+                    timer: RealTimeTimer | None,
+                    progress: Callable[[int, int], None] | None) -> None:
+        """The stepping loop: per tick a row if due, the due slaves, the pacing, the progress."""
+        h = self.base_step_s
+        schedule = algorithm.schedule(ordered)
+        cycle = len(schedule)
+        progress_every = max(1, stop_tick // 100)
+        if timer is not None:
+            timer.start()
+        while self._tick < stop_tick:
+            tick = self._tick
+            record_now = tick % self._record_every == 0
+            if record_now:
+                outputs = self._snapshot(ordered)
+            algorithm.do_tick(tick, h, schedule[tick % cycle], self._step_slave)
+            if record_now:
+                recorder.append(self._row(self._start_time_s + tick * h, accessors, outputs))
+            self._tick = tick = tick + 1
+            if timer is not None:
+                timer.wait(tick)
+            if progress is not None and tick % progress_every == 0:
+                progress(tick, stop_tick)
+
+    def _failure(self, error: Exception, recorder: Recorder) -> SimulationError:
+        """The SimulationError of a run that `error` ended: where, why (with the FMU's last
+        log lines) and the rows recorded so far."""
+        current = self._current
+        reason = f"{type(error).__name__}: {error}"
+        log = getattr(current.slave, "last_log", None) if current is not None else None
+        if log is not None and log():
+            reason += "\nlast FMU log messages:\n" + log()
+        return SimulationError(current.name if current else "?", self._tick,
+                               self._start_time_s + self._tick * self.base_step_s, reason,
+                               results=recorder.results())
 
     def _resolve(self, binding: _Binding) -> None:
         if binding.input_names:
@@ -474,9 +501,3 @@ class Execution:
         bindings = self._bindings
         return (t_s,) + tuple(bindings[c].input_values[i] if kind == 0 else
                               snapshot[c][kind - 1][i] for kind, c, i in accessors)
-
-    @staticmethod
-    def _to_array(columns, rows: list[tuple]) -> np.ndarray:
-        kinds = {"Real": np.float64, "Integer": np.int64, "Boolean": np.bool_, "String": "U64"}
-        dtype = [("time", np.float64)] + [(q, kinds[t]) for q, _, _, t in columns]
-        return np.array(rows, dtype=dtype)

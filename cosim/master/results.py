@@ -18,6 +18,7 @@ from cosim.master.errors import ScenarioError
 
 DEFAULT_ABS = 1e-6
 DEFAULT_REL = 1e-3
+CSV_CHUNK_ROWS = 4096   # rows made Python objects at a time when writing CSV
 
 
 def write_csv(results: np.ndarray, path: Path, significant_digits: int | None = None) -> Path:
@@ -32,9 +33,10 @@ def write_csv(results: np.ndarray, path: Path, significant_digits: int | None = 
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(results.dtype.names)
-        for row in results.tolist():
-            writer.writerow([number(float(v)) if isinstance(v, float) else
-                             int(v) if isinstance(v, bool) else v for v in row])
+        for start in range(0, len(results), CSV_CHUNK_ROWS):
+            for row in results[start:start + CSV_CHUNK_ROWS].tolist():
+                writer.writerow([number(float(v)) if isinstance(v, float) else
+                                 int(v) if isinstance(v, bool) else v for v in row])
     return path
 
 
