@@ -17,7 +17,7 @@ BUILD_TARGETS :=
 include $(sort $(wildcard controller/build.mk cosim/master/build.mk fmus/*/build.mk))
 include cosim/bench/build.mk
 
-.PHONY: setup run test clean
+.PHONY: setup run test clean model-descriptions
 .DEFAULT_GOAL := run
 
 setup: $(STAMP) $(BUILD_TARGETS)
@@ -39,6 +39,14 @@ $(STAMP): pyproject.toml
 	test -x $(PYTHON) || $(PY) -m venv $(VENV)
 	$(PYTHON) -m pip install -q --disable-pip-version-check -e '.[test]'
 	touch $@
+
+# The generated model descriptions are committed beside their sources, as the Reference-FMUs
+# keep theirs; tests/test_model_descriptions.py fails when they differ from a fresh build.
+MODEL_DESCRIPTIONS := DynamixelBus.gen:bus CascadeController_generated:controller \
+                      Rss6Plant.gen:plant Rss6PlantMuJoCo_generated:plant_mujoco
+model-descriptions: setup
+	@for pair in $(MODEL_DESCRIPTIONS); do \
+	    cp -v $(FMU_BUILD)/$${pair%%:*}/modelDescription.xml fmus/$${pair##*:}/modelDescription.xml; done
 
 clean:
 	rm -rf $(BUILD) $(FMU_BUILD) $(COSIM_FMI_CALLS)

@@ -23,6 +23,7 @@ from exudyn.rigidBodyUtilities import RigidBodyInertia
 
 from models import mx64
 from models.params import N_LEGS, RobotParams
+from models.plant_variables import VARIABLES
 
 N_BODIES = 1 + 2 * N_LEGS          # platform, six cranks, six rods
 BODY_NONE, BODY_PLATFORM, BODY_FIRST_CRANK, BODY_FIRST_ROD = 0, 1, 2, 8
@@ -330,19 +331,13 @@ def projected_wrench(robot: RobotParams, pose: np.ndarray, g_u: np.ndarray, body
 
 # ---------------------------------------------------------------- variables
 
-# name -> (size, is_integer)
+# name -> (size, is_integer), from the variable table
 INPUTS: dict[str, tuple[int, bool]] = {
-    "dxl_goal_position": (N_LEGS, True), "ext_force": (3, False), "ext_torque": (3, False),
-    "ext_body": (1, True), "ext_point": (3, False),
-}
+    base: (size, kind == "Integer") for base, causality, size, kind, *_ in VARIABLES
+    if causality == "input"}
 OUTPUTS: dict[str, tuple[int, bool]] = {
-    "dxl_present_position": (N_LEGS, True), "dxl_present_speed": (N_LEGS, True),
-    "dxl_present_load": (N_LEGS, True), "dxl_current": (N_LEGS, True),
-    "pose": (6, False), "twist": (6, False), "joint_angle": (N_LEGS, False),
-    "joint_torque": (N_LEGS, False), "motor_torque": (N_LEGS, False),
-    "applied_wrench": (6, False), "true_wrench": (6, False), "contact_point": (3, False),
-    "contact_force": (3, False), "constraint_error": (1, False),
-}
+    base: (size, kind == "Integer") for base, causality, size, kind, *_ in VARIABLES
+    if causality == "output"}
 # Outputs are computed lazily, a group at a time, on the first read after a step: a master
 # reads the servo registers every bus cycle and the truth only when it records.
 _OUTPUT_GROUP_OF = {

@@ -6,7 +6,7 @@ Writes into the folder:
 
 - ``modelDescription.xml`` and ``plant_variables.h`` (the C binary's array layout, start
   values, value references, GUID), both from the variable table of
-  ``fmus/plant/rss6_plant_fmu.py`` and ``models/robot.toml``;
+  ``models/plant_variables.py`` and ``models/robot.toml``;
 - ``resources/python/``: the slave module, its loader and every project module the slave
   imports (found by importing it here), at their paths in the repository, plus the robot
   file where those modules look for it;
@@ -152,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
         "Rss6Plant",
         "6-RSS parallel manipulator with six Dynamixel MX-64T servos: Exudyn multibody "
         "plant, servo PID on registers, external wrenches, obstacle",
-        "fmus/plant/make_plant_fmu.py from fmus/plant/rss6_plant_fmu.py", STEP_S, units,
+        "fmus/plant/make_plant_fmu.py from models/plant_variables.py", STEP_S, units,
         elements, outputs)
     out = args.out
     if out.exists():

@@ -12,7 +12,7 @@ PM_COMMA := ,
 
 $(PM_GENERATED)/modelDescription.xml $(PM_GENERATED)/plant_mujoco_generated.h &: \
         fmus/plant_mujoco/generate.py fmus/common/fmi2_model_description.py models/robot.toml \
-        models/params.py models/plant.py fmus/plant/rss6_plant_fmu.py $(CONTROLLER_LIB) | $(STAMP)
+        models/params.py models/plant.py models/plant_variables.py fmus/plant/rss6_plant_fmu.py | $(STAMP)
 	$(PYTHON) fmus/plant_mujoco/generate.py --out $(PM_GENERATED)
 
 # MuJoCo's headers and library, copied from the installed wheel (pyproject.toml pins it)

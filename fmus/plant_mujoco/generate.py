@@ -34,7 +34,8 @@ from fmi2_model_description import (document_guid, element_names,  # noqa: E402
 from models import mx64  # noqa: E402
 from models.params import N_LEGS, SCHEMA, load_robot  # noqa: E402
 from models.plant import body_frames, body_inertias, crank_angles  # noqa: E402
-from rss6_plant_fmu import STRINGS, VARIABLES, start_values  # noqa: E402  (the plant role's table)
+from models.plant_variables import STRINGS, VARIABLES  # noqa: E402  (the plant role's table)
+from rss6_plant_fmu import start_values  # noqa: E402
 
 MODEL_NAME = "Rss6PlantMuJoCo"
 MJCF_NAME = "rss6_robot.xml"
