@@ -13,7 +13,7 @@ from models.params import load_robot
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.description = ("Check that the design cylinder (SPEC section 2) is reachable within "
+    parser.description = ("Check that the design cylinder is reachable within "
                           "joint limits; writes DIR/workspace.png and DIR/workspace.json.")
     parser.add_argument("--robot", type=Path, help="parameter file (default models/robot.toml)")
     parser.add_argument("--out", type=Path, default=Path("out/workspace"), metavar="DIR")

@@ -1,6 +1,6 @@
 """The design-cylinder check (`rss6 workspace`) and the conditioning of G_u over it.
 
-The requirement (SPEC section 2): at zero orientation, a right circular cylinder of
+The requirement: at zero orientation, a right circular cylinder of
 `workspace.cylinder_diameter` × `workspace.cylinder_height` centred on the home pose is
 reachable with every joint inside its limits and no singularity. The check samples the
 cylinder on hexagonal rings (about uniform in volume, boundary included), asks the controller core whether each

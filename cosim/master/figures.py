@@ -1,4 +1,4 @@
-"""Pass figures of the scenarios (SPEC section 6), computed from a run's results.
+"""Pass figures of the scenarios (docs/scenarios.md), computed from a run's results.
 
 A scenario's ``[figures]`` table names the ``kind`` and its options; `compute_figures`
 returns the figures and ``passed``. Every kind is a pure function of the results array.
@@ -11,7 +11,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-# SPEC section 6 goals
+# the scenarios' goals (docs/scenarios.md)
 TRACKING_RMS_PCT_MAX = 0.5
 ID_RMS_DIFF_PCT_MAX = 2.0
 WRENCH_MAX_ERROR_PCT_MAX = 1.0          # no noise; 5 % with quantisation and friction
@@ -78,7 +78,7 @@ def _after(results: np.ndarray, t_s: float) -> np.ndarray:
 def tracking(results: np.ndarray, amplitude_m: float, settle_s: float = 0.0,
              lead_s: float = 0.0) -> dict:
     """RMS distance between the plant's platform position and the user path after
-    `settle_s`, in % of `amplitude_m` (SPEC: track_*).
+    `settle_s`, in % of `amplitude_m` (goal of track_*).
 
     The user path is the controller's ``pose_cmd`` taken `lead_s` earlier (the controller
     commands the path ``controller.trajectory.lead_time`` ahead to compensate lag).
@@ -118,7 +118,7 @@ def _band_limited(values: np.ndarray, time_s: np.ndarray, band_s: float
 
 def id_check(results: np.ndarray, settle_s: float = 0.0, band_s: float = 0.0) -> dict:
     """RMS of the controller's expected minus the plant's true joint torques after
-    `settle_s`, in % of the true torques' peak (SPEC: id_check).
+    `settle_s`, in % of the true torques' peak (goal of id_check).
 
     With `band_s` > 0 both torques are first averaged over a centred window of `band_s`
     (zero phase, the same on both), so the figure compares the model with the truth in the
@@ -151,7 +151,7 @@ def id_check(results: np.ndarray, settle_s: float = 0.0, band_s: float = 0.0) ->
 def wrench_static(results: np.ndarray, settle_s: float = 0.0,
                   max_error_pct_allowed: float = WRENCH_MAX_ERROR_PCT_MAX) -> dict:
     """Largest |wrench_est - true_wrench| (force part) after `settle_s`, in % of the largest
-    true force (SPEC: wrench_static); also the error of the time-averaged estimate."""
+    true force (goal of wrench_static); also the error of the time-averaged estimate."""
     keep = _after(results, settle_s)
     estimate = _columns(results, "controller.wrench_est", (1, 2, 3))[keep]
     true = _columns(results, "plant.true_wrench", (1, 2, 3))[keep]
@@ -167,7 +167,7 @@ def collision(results: np.ndarray, onset_s: float | None = None,
               rest_speed_m_s: float = 2e-3, rest_window_s: float = 0.02) -> dict:
     """Detection delay (mode leaves `tracking_mode`) and time to rest (platform speed below
     `rest_speed_m_s` for `rest_window_s`, first reached after the detection) after the force
-    onset, ms (SPEC: collision). The onset is `onset_s` (a scripted push), or the first
+    onset, ms (goal of collision). The onset is `onset_s` (a scripted push), or the first
     recorded time the 3-vector `onset_signal` is nonzero (an obstacle's contact force,
     ``"plant.contact_force"``)."""
     t = results["time"]
@@ -249,7 +249,7 @@ def compliant_estimate(results: np.ndarray, force_off_s: float) -> dict:
 def comply(results: np.ndarray, force_on_s: float, force_off_s: float, force_N: list,
            point_P_m: list = (0.0, 0.0, 0.0)) -> dict:
     """Angle between the pushed point's motion while the force acts and the force, and the
-    platform's distance from its start pose at the end of the run (SPEC: comply_*), and the
+    platform's distance from its start pose at the end of the run (goal of comply_*), and the
     estimate's figures of `compliant_estimate`.
 
     The pushed point is `point_P_m` in the platform frame (the scenario's ``ext_point``).

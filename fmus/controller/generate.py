@@ -3,7 +3,7 @@
 Parameters are the controller's settings table (``rss6_cascade_settings_table`` in the
 controller core, read through ``controller.cascade``): one FMI variable per robot.toml key
 and list element, named like the key (``controller.impedance.mass[1]``), with the start
-value from the parameter file. Inputs and outputs follow SPEC section 4. The header gives
+value from the parameter file. Inputs and outputs follow the controller role's contract (docs/contracts.md). The header gives
 the C glue the same value references, the default settings and the GUID, so nothing is
 typed twice.
 
