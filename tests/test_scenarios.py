@@ -24,6 +24,7 @@ SHORTENED_S = {
     "collision_obstacle": 0.9,
     "comply_platform": 1.2,
     "comply_body": 1.2,
+    "wrench_bodies": 1.3,
 }
 PASS_FIGURES = {
     "tracking": ("rms_error_pct",),
@@ -31,9 +32,11 @@ PASS_FIGURES = {
     "wrench_static": ("max_error_pct",),
     "collision": ("detect_ms", "stop_ms"),
     "comply": ("direction_error_deg", "return_error_mm"),
+    "wrench_bodies": ("platform_3N_error_pct",),
 }
 PLOTS = {"tracking": "path.png", "id_check": "torques.png", "wrench_static": "wrench.png",
-         "collision": "stages.png", "comply": "contact.png"}
+         "collision": "stages.png", "comply": "contact.png",
+         "wrench_bodies": "wrench.png"}
 
 
 def test_every_scenario_file_is_here_and_tested():

@@ -21,6 +21,7 @@ DIRECTION_ERROR_DEG_MAX = 10.0
 RETURN_ERROR_MM_MAX = 1.0
 COMPLIANT_FORCE_ERROR_PCT_MAX = 5.0     # issue 16: the estimate while complying
 RELEASE_RESIDUAL_N_MAX = 0.3            # and what is left of it after the release
+WRENCH_BODIES_ERROR_PCT_MAX = 5.0       # issue 16: every load on the platform, a crank, a rod
 COMPLIANT_SETTLE_S = 0.1                # from this long after entering COMPLIANT
 RELEASE_SETTLE_S = 0.3                  # from this long after the load is gone
 MODE_COMPLIANT = 2                      # controller.mode (docs/controller.md)
@@ -275,9 +276,39 @@ def comply(results: np.ndarray, force_on_s: float, force_off_s: float, force_N: 
                    "release_residual_N": RELEASE_RESIDUAL_N_MAX})
 
 
+def wrench_bodies(results: np.ndarray, windows_s: list, names: list,
+                  length_m: float) -> dict:
+    """Per load (one window of the record each, `names` naming them): the largest and the
+    mean of |w_est − w_true| / |w_true| over the window, in %, with the wrench's moment rows
+    divided by `length_m` (force and moment in one norm, as the condition number of G_u
+    scales them). Every load's largest error within `WRENCH_BODIES_ERROR_PCT_MAX`; NaN for
+    a window past the run's end."""
+    if len(windows_s) != len(names):
+        raise ValueError(f"wrench_bodies: {len(windows_s)} windows but {len(names)} names")
+    t = results["time"]
+    scale = np.array([1.0, 1.0, 1.0, 1.0 / length_m, 1.0 / length_m, 1.0 / length_m])
+    estimate = _columns(results, "controller.wrench_est", LEGS) * scale
+    true = _columns(results, "plant.true_wrench", LEGS) * scale
+    figures, limits = {}, {}
+    for name, (start_s, end_s) in zip(names, windows_s):
+        window = (t >= start_s - 1e-12) & (t <= end_s + 1e-12)
+        limits[f"{name}_error_pct"] = WRENCH_BODIES_ERROR_PCT_MAX
+        if not window.any():   # a shortened run: NaN, a failed check
+            figures.update({f"{name}_error_pct": float("nan"),
+                            f"{name}_mean_error_pct": float("nan"),
+                            f"{name}_true_N": float("nan")})
+            continue
+        error = (np.linalg.norm(estimate[window] - true[window], axis=1)
+                 / np.linalg.norm(true[window], axis=1))
+        figures[f"{name}_error_pct"] = 100.0 * float(np.max(error))
+        figures[f"{name}_mean_error_pct"] = 100.0 * float(np.mean(error))
+        figures[f"{name}_true_N"] = float(np.linalg.norm(true[window][:, :3], axis=1).mean())
+    return judged(figures, limits)
+
+
 FIGURES: dict[str, Callable[..., dict]] = {
     "tracking": tracking, "id_check": id_check, "wrench_static": wrench_static,
-    "collision": collision, "comply": comply,
+    "collision": collision, "comply": comply, "wrench_bodies": wrench_bodies,
 }
 
 

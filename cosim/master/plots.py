@@ -156,6 +156,7 @@ PLOTS_BY_KIND = {
     "tracking": (path_plot,),
     "id_check": (torque_plot, path_plot),
     "wrench_static": (wrench_plot,),
+    "wrench_bodies": (wrench_plot,),
     "collision": (stages_plot, path_plot),
     "comply": (stages_plot, contact_plot),
 }
