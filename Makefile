@@ -23,17 +23,28 @@ include cosim/bench/build.mk
 setup: $(STAMP) $(BUILD_TARGETS)
 
 # The main job: the paper's case I (a sustained push on the platform: detect, comply, recover)
-# through the whole loop of three FMUs, plus the robot's picture and workspace check.
+# through the whole loop of three FMUs, its animation in its report.html, plus the robot's
+# picture and workspace check.
 MAIN_SCENARIO ?= comply_platform
 
 run: setup
 	$(RSS6) draw --out $(OUT)/robot.png
 	$(RSS6) workspace --out $(OUT)/workspace
 	$(RSS6) run scenarios/$(MAIN_SCENARIO).toml --out $(OUT)/$(MAIN_SCENARIO)
-	@echo "main job done: plots in $(OUT)/$(MAIN_SCENARIO)/*.png, figures in $(OUT)/$(MAIN_SCENARIO)/summary.json"
+	$(RSS6) animate $(OUT)/$(MAIN_SCENARIO)
+	@echo "main job done: open $(OUT)/$(MAIN_SCENARIO)/report.html (checks, animation, plots); figures in $(OUT)/$(MAIN_SCENARIO)/summary.json"
 
-test: setup
+# The report tests load the HTML pages in a real browser: Debian's chromium, installed here
+# when missing (as root, through apt-get; elsewhere the browser tests skip and say why).
+CHROMIUM := /usr/bin/chromium
+
+test: setup $(CHROMIUM)
 	$(PYTHON) -m pytest -q
+
+$(CHROMIUM):
+	@if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium fonts-dejavu-core; \
+	else echo "no $(CHROMIUM) and no root apt-get: the browser tests will skip"; fi
 
 $(STAMP): pyproject.toml
 	test -x $(PYTHON) || $(PY) -m venv $(VENV)

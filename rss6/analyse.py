@@ -1,4 +1,5 @@
-"""``rss6 analyse [--out DIR]``: stability of the servo and impedance loops, report and JSON."""
+"""``rss6 analyse [--out DIR]``: stability of the servo and impedance loops, report (Markdown
+and HTML) and JSON."""
 from __future__ import annotations
 
 import argparse
@@ -11,6 +12,7 @@ from cosim.analysis import report
 from cosim.analysis.agreement import impedance_step_agreement, servo_step_agreement
 from cosim.analysis.impedance_loop import axis_impedances, bus_delays
 from cosim.analysis.inertia import load_inertia_range
+from cosim.analysis.page import write_analysis_page
 from cosim.master.execution import ALGORITHMS
 from cosim.master.paths import DEFAULT_SYSTEM
 from cosim.master.ssd import read_ssd
@@ -25,7 +27,7 @@ IMPEDANCE_MAP_DAMPING_RATIOS = np.array([0.2, 0.4, 0.7, 1.0, 1.5, 2.0, 3.0, 5.0]
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=REPO_ROOT / "out" / "analysis",
-                        help="folder for report.md, analysis.json and the PNG figures "
+                        help="folder for report.md, report.html, analysis.json and the PNG figures "
                              "(default out/analysis)")
     parser.add_argument("--robot", type=Path, default=None,
                         help="parameter file (default models/robot.toml)")
@@ -85,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
     plots += [("servo_map.png", "servo stability map"),
               ("impedance_map.png", "impedance stability maps")]
     path = report.write_report(figures, plots, out_dir)
-    print(f"wrote {path} and {out_dir / 'analysis.json'}; sim agreement passed: "
+    page = write_analysis_page(out_dir)
+    print(f"wrote {path}, {page} and {out_dir / 'analysis.json'}; sim agreement passed: "
           f"{figures['sim_agreement']['passed']}")
     return 0

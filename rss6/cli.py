@@ -12,14 +12,15 @@ import sys
 # name -> (module, one line saying what the command produces)
 COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("rss6.bench", "benchmarks: print figures and write --json (core, ...)"),
-    "sweep": ("rss6.sweep", "parameter sweeps and Monte-Carlo studies on Dask: results.csv, report.json, plots"),
+    "sweep": ("rss6.sweep", "parameter sweeps and Monte-Carlo studies on Dask: results.csv, report.json, plots, report.html"),
     "workspace": ("rss6.workspace", "check the design cylinder: writes workspace.png and workspace.json"),
     "draw": ("rss6.draw", "draw the robot at a pose: writes a PNG"),
-    "run": ("rss6.run", "run a scenario: DIR/summary.json, results.csv/.npy and PNG plots"),
+    "run": ("rss6.run", "run a scenario: DIR/summary.json, results.csv/.npy, PNG plots, report.html"),
+    "animate": ("rss6.animate", "animate a run from its recorded truth: RESULT_DIR/animation.mp4 (or .gif), into its report.html"),
     "identify": ("rss6.identify", "identify the robot through the loop: identified.toml (an overlay for rss6 run --nominal), report.md with the fit, its condition number, validation residuals, plots"),
     "compare": ("rss6.compare", "compare a result with a reference, per-signal tolerances"),
     "scenarios": ("rss6.scenarios", "list the committed scenarios, one line each"),
-    "analyse": ("rss6.analyse", "stability of the servo and impedance loops: report.md, analysis.json, PNG figures"),
+    "analyse": ("rss6.analyse", "stability of the servo and impedance loops: report.md, report.html, analysis.json, PNG figures"),
     "hosts": ("rss6.fmu_hosts", "run every FMU in fmus/build/ in fmusim, FMUComplianceChecker and fmpy at 1 and 2 ms: a pass/fail table (--out FILE writes it)"),
     "servo-emulator": ("rss6.servo_emulator", "emulate six MX-64 servos (Protocol 1.0) on a pseudo-terminal; prints its path"),
     "virtual-robot": ("rss6.virtual_robot", "six MX-64T servos on a pseudo-terminal moved by a plant FMU (lock-step or real time); prints its path"),

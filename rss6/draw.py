@@ -19,14 +19,16 @@ def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
                      [-sp, cp * sr, cp * cr]])
 
 
-def robot_points_B(robot: RobotParams, pose: np.ndarray) -> dict[str, np.ndarray]:
+def robot_points_B(robot: RobotParams, pose: np.ndarray,
+                   crank_angles: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Motor points, crank tips and platform joints in the base frame for a pose, m.
 
-    The crank angles come from the controller core's IK; the crank tips follow from
+    The crank angles are `crank_angles` (rad, e.g. a run's recorded ``joint_angle``), else
+    the controller core's IK of the pose; the crank tips follow from
     ``c_i = b_i + l1 (cos θ1 x_m + sin θ1 z_m)``.
     """
-    q = ControllerCore(robot).ik(pose)
-    crank_angles = q[6::3]
+    if crank_angles is None:
+        crank_angles = ControllerCore(robot).ik(pose)[6::3]
     frames = robot.motor_frames_B
     crank_dirs = (np.cos(crank_angles)[:, None] * frames[:, :, 0]
                   + np.sin(crank_angles)[:, None] * frames[:, :, 2])
@@ -34,6 +36,40 @@ def robot_points_B(robot: RobotParams, pose: np.ndarray) -> dict[str, np.ndarray
     platform_joints = pose[:3] + robot.platform_anchors_P @ rotation_rpy(*pose[3:]).T
     return {"motors": robot.base_points_B, "crank_tips": crank_tips,
             "platform_joints": platform_joints, "platform_center": pose[:3]}
+
+
+# line style per part of the robot (the README's picture and rss6 animate)
+PART_STYLES = {"crank": {"color": "tab:orange", "linewidth": 4, "label": "crank (link 1)"},
+               "rod": {"color": "tab:blue", "linewidth": 2, "label": "rod (link 2)"},
+               "platform": {"color": "k", "linewidth": 2, "label": "platform"}}
+
+
+def robot_polylines(points: dict[str, np.ndarray]) -> list[tuple[str, np.ndarray]]:
+    """The robot as polylines (part, (n, 3) points) from `robot_points_B`'s points: six
+    cranks, six rods and the platform's closed outline, in the points' unit."""
+    lines = []
+    for leg in range(6):
+        lines.append(("crank", np.vstack([points["motors"][leg], points["crank_tips"][leg]])))
+        lines.append(("rod", np.vstack([points["crank_tips"][leg],
+                                        points["platform_joints"][leg]])))
+    joints = points["platform_joints"]
+    lines.append(("platform", np.vstack([joints, joints[:1]])))
+    return lines
+
+
+def part_style(part: str, first: bool) -> dict:
+    """Matplotlib line style of a robot part; labelled on its first line only (legends)."""
+    style = dict(PART_STYLES[part])
+    if not first:
+        style.pop("label")
+    return style
+
+
+def base_circle_mm(robot: RobotParams) -> np.ndarray:
+    """The base plate's outline (100, 3) in mm, 30 mm outside the motor pairs."""
+    radius = 1e3 * (robot["geometry.pair_radius"] + 0.03)
+    circle = np.linspace(0.0, 2.0 * np.pi, 100)
+    return np.column_stack([radius * np.cos(circle), radius * np.sin(circle), 0 * circle])
 
 
 def draw_robot(robot: RobotParams, pose: np.ndarray, path: Path, title: str | None = None) -> None:
@@ -46,20 +82,12 @@ def draw_robot(robot: RobotParams, pose: np.ndarray, path: Path, title: str | No
     figure = plt.figure(figsize=(11, 5))
     axes_3d = figure.add_subplot(1, 2, 1, projection="3d")
     axes_top = figure.add_subplot(1, 2, 2)
-    base_radius = 1e3 * (robot["geometry.pair_radius"] + 0.03)
-    circle = np.linspace(0.0, 2.0 * np.pi, 100)
-    axes_3d.plot(base_radius * np.cos(circle), base_radius * np.sin(circle), 0 * circle,
-                 color="0.6")
-    platform_loop = np.vstack([points["platform_joints"], points["platform_joints"][:1]])
+    axes_3d.plot(*base_circle_mm(robot).T, color="0.6")
     for axes, project in ((axes_3d, lambda p: p.T), (axes_top, lambda p: p[:, :2].T)):
-        for leg in range(6):
-            crank = np.vstack([points["motors"][leg], points["crank_tips"][leg]])
-            rod = np.vstack([points["crank_tips"][leg], points["platform_joints"][leg]])
-            axes.plot(*project(crank), color="tab:orange", linewidth=4,
-                      label="crank (link 1)" if leg == 0 else None)
-            axes.plot(*project(rod), color="tab:blue", linewidth=2,
-                      label="rod (link 2)" if leg == 0 else None)
-        axes.plot(*project(platform_loop), color="k", linewidth=2, label="platform")
+        seen = set()
+        for part, line in robot_polylines(points):
+            axes.plot(*project(line), **part_style(part, part not in seen))
+            seen.add(part)
         axes.scatter(*project(points["motors"]), color="tab:red", s=40, label="MX-64T axis")
     for leg, motor in enumerate(points["motors"]):
         axes_top.annotate(f"{leg + 1}", motor[:2], textcoords="offset points", xytext=(6, 6))

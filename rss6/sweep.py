@@ -1,7 +1,8 @@
 """`rss6 sweep STUDY.toml [--scheduler ADDRESS] [--workers N] [--plant NAME] [--out DIR]`.
 
 Runs a study on Dask (a local cluster unless ``--scheduler`` names one), resuming in ``--out``
-if it already holds results, then writes ``results.csv``, ``report.json`` and the plots.
+if it already holds results, then writes ``results.csv``, ``report.json``, the plots and
+``report.html`` (all of them on one page).
 """
 from __future__ import annotations
 
@@ -30,12 +31,24 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "one is resumed")
 
 
+def write_outputs(study, result, out_dir: Path) -> tuple[dict, list[Path], Path]:
+    """``report.json``, the plots and ``report.html`` of a finished study in `out_dir`;
+    returns the report, the plot paths and the page's path."""
+    from cosim.sweep.page import write_sweep_page
+    from cosim.sweep.plots import draw_plots
+    from cosim.sweep.report import study_report
+
+    report = study_report(study, result.records)
+    (out_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    plots = draw_plots(study, result.records, out_dir)
+    page = write_sweep_page(study, report, result.records, plots, out_dir, result.wall_s)
+    return report, plots, page
+
+
 def run(args: argparse.Namespace) -> int:
     from cosim.master.errors import CosimError
 
     from cosim.sweep.cluster import dask_client
-    from cosim.sweep.plots import draw_plots
-    from cosim.sweep.report import study_report
     from cosim.sweep.runner import check_scenario_targets, run_study
     from cosim.sweep.study import SCENARIO_RUNNERS, StudyError, load_study
 
@@ -59,9 +72,7 @@ def run(args: argparse.Namespace) -> int:
     with dask_client(args.scheduler, args.workers) as client:
         print(f"dask dashboard: {client.dashboard_link}", flush=True)
         result = run_study(study, out_dir, client, progress=sys.stderr)
-    report = study_report(study, result.records)
-    (out_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
-    plots = draw_plots(study, result.records, out_dir)
+    report, plots, page = write_outputs(study, result, out_dir)
     print(f"{study.name}: {result.executed} runs executed in {result.wall_s:.1f} s, "
           f"{len(result.records) - result.executed} resumed from {out_dir}")
     for column, stats in report["figures"].items():
@@ -71,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     for outcome, agreement in report.get("agreement", {}).items():
         print(f"  {outcome}: agrees with the prediction at {100 * agreement['share']:.1f} % "
               f"of {agreement['count']} points")
-    print(f"wrote {result.table}, {out_dir / 'report.json'} and {len(plots)} plots")
+    print(f"wrote {result.table}, {out_dir / 'report.json'}, {page} and {len(plots)} plots")
     for failure in report["failed"]:
         print(f"  run {failure['run_id']} failed: {failure['error']}", file=sys.stderr)
     if report["failed"]:

@@ -1,7 +1,8 @@
 """Run a scenario end to end: load, check contracts, build the execution, run, write, report.
 
 `run_scenario` is the public entry point (also used by the sweep engine). Output folder
-layout: ``summary.json``, ``results.csv``, ``results.npy`` and ``*.png`` plots.
+layout: ``summary.json``, ``results.csv``, ``results.npy``, ``*.png`` plots, ``scenario.toml``
+(the scenario as run) and ``report.html`` (cosim.master.run_report).
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from cosim.master.contracts import CONTRACTS, check_contract
 from cosim.master.errors import ContractError, ScenarioError, SimulationError
 from cosim.master.execution import Execution, FixedStepAlgorithm, RunReport, split_name
 from cosim.master.results import write_csv, write_npy
+from cosim.master.run_report import write_run_report
 from cosim.master.scenario import Scenario, apply_overrides, load_scenario
 from cosim.master.signals import make_signal
 from cosim.master.slave import FmuSlave
@@ -99,16 +101,31 @@ def _parameters(scenario: Scenario, system: SystemStructure, slaves) -> dict[str
     return parameters
 
 
+# Recorded in every run where the system has them (besides the scenario's own [record]), so
+# that any result folder can be animated and reported: the plant's true pose, cranks, loads,
+# contact and obstacle, and the controller's estimate and mode (rss6 animate, report.html).
+TRUTH_SIGNALS = (
+    *(f"plant.pose[{i}]" for i in range(1, 7)),
+    *(f"plant.joint_angle[{i}]" for i in range(1, 7)),
+    *(f"plant.applied_wrench[{i}]" for i in range(1, 4)),
+    "plant.ext_body", *(f"plant.ext_point[{i}]" for i in range(1, 4)),
+    *(f"plant.contact_point[{i}]" for i in range(1, 4)),
+    *(f"plant.contact_force[{i}]" for i in range(1, 4)),
+    "plant.obstacle_kind", *(f"plant.obstacle_point[{i}]" for i in range(1, 4)),
+    *(f"plant.obstacle_normal[{i}]" for i in range(1, 4)), "plant.obstacle_radius",
+    *(f"controller.wrench_est[{i}]" for i in range(1, 4)), "controller.mode",
+)
+
+
 def recorded_signals(scenario: Scenario, slaves: Mapping[str, FmuSlave]) -> list[str]:
-    """The scenario's recorded signals and the ones the verdict reads (`HEALTH_SIGNALS`),
-    where the system has them."""
-    extra = []
-    for name in HEALTH_SIGNALS:
+    """The scenario's recorded signals, then those the verdict reads (`HEALTH_SIGNALS`) and
+    the `TRUTH_SIGNALS`, where the system has them."""
+    def present(name: str) -> bool:
         component, variable = split_name(name)
-        if (name not in scenario.record and component in slaves
-                and variable in slaves[component].variables()):
-            extra.append(name)
-    return list(scenario.record) + extra
+        return component in slaves and variable in slaves[component].variables()
+
+    extra = filter(present, (*HEALTH_SIGNALS, *TRUTH_SIGNALS))
+    return list(dict.fromkeys([*scenario.record, *extra]))
 
 
 def build_execution(scenario: Scenario, system: SystemStructure,
@@ -170,6 +187,35 @@ def progress_bar(stream=sys.stderr):
 def _write_results(results, out_dir: Path) -> Path:
     write_npy(results, out_dir / "results.npy")
     return write_csv(results, out_dir / "results.csv")
+
+
+def provenance(scenario: Scenario, slaves: Mapping[str, FmuSlave],
+               sets: Mapping[str, str] | None, swaps: Mapping[str, Path] | None) -> dict:
+    """What ran: the scenario file, the command line's overrides, and every FMU's identity
+    (file, model name, GUID, FMI version, generation tool and date) from its description."""
+    fmus = {}
+    for name, slave in slaves.items():
+        description = slave.model_description
+        fmus[name] = {"path": str(slave.fmu_path), "model_name": description.modelName,
+                      "guid": description.guid, "fmi_version": description.fmiVersion,
+                      "model_version": description.version,
+                      "generation_tool": description.generationTool,
+                      "generation_date": description.generationDateAndTime}
+    return {"scenario_file": str(scenario.path),
+            "overrides": {"set": dict(sets or {}),
+                          "swap": {role: str(path) for role, path in (swaps or {}).items()}},
+            "fmus": fmus}
+
+
+def write_scenario_as_run(scenario: Scenario, sets: Mapping[str, str] | None,
+                          swaps: Mapping[str, Path] | None, out_dir: Path) -> Path:
+    """``out_dir/scenario.toml``: the scenario file's text, headed by the overrides it ran with."""
+    header = [f"# {scenario.path}, as run by rss6"]
+    header += [f"# --set {name}={value}" for name, value in (sets or {}).items()]
+    header += [f"# --swap {role}={path}" for role, path in (swaps or {}).items()]
+    path = out_dir / "scenario.toml"
+    path.write_text("\n".join(header) + "\n" + scenario.path.read_text())
+    return path
 
 
 def summarize(scenario: Scenario, report: RunReport, steps_s: Mapping[str, float],
@@ -265,6 +311,7 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
     outside = {} if hardware is None else {"plant": component_steps(full, full_system)["plant"]}
     execution, stop_tick, algorithm = build_execution(loaded, system, slaves, outside)
     out = Path(out_dir) if out_dir is not None else None
+    ran = provenance(loaded, slaves, sets, swaps)
     end = None
     if hardware is not None:
         end = (wire.start_virtual_robot(full, hardware, out or Path(tempfile.mkdtemp(
@@ -280,7 +327,10 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
         failed = error.with_results_path(path)
         (target / "summary.json").write_text(json.dumps(
             {"scenario": loaded.name, "error": str(failed), "component": error.component,
-             "step": error.step, "time_s": error.time_s, "passed": False}, indent=2) + "\n")
+             "step": error.step, "time_s": error.time_s, "passed": False, **ran},
+            indent=2) + "\n")
+        write_scenario_as_run(full, sets, swaps, target)
+        write_run_report(target)
         raise failed from error
     finally:
         servo_end_report = wire.stop_servo_end(end) if end is not None else None
@@ -291,10 +341,13 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
     summary = summarize(full, report, component_steps(loaded, system), extra_checks)
     if end is not None:
         summary["hardware"] = wire.describe(end, servo_end_report)
+    summary.update(ran)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         _write_results(report.results, out)
         from cosim.master.plots import make_plots
         summary["plots"] = [str(p) for p in make_plots(full.figures, report.results, out)]
         (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+        write_scenario_as_run(full, sets, swaps, out)
+        summary["report"] = str(write_run_report(out))
     return summary
