@@ -295,7 +295,7 @@ def render(results: np.ndarray, robot: RobotParams, out: Path, speed: float = 1.
             _write_gif(frames, out, fps, len(times), progress)
     finally:
         scene.close()
-    return {"path": str(out), "frames": len(times), "fps": fps,
+    return {"path": str(out), "frames": len(times), "fps": fps, "start_s": float(times[0]),
             "duration_s": len(times) / fps, "speed": speed,
             "simulated_s": float(track.time_s[-1] - track.time_s[0])}
 

@@ -220,3 +220,25 @@ def test_analysis_report_loads_with_bode_root_locus_and_maps(tmp_path, browser, 
     assert first_line.startswith(f"agreement with simulation: {'passed' if passed else 'FAILED'}")
     rows = table_cells(browser, "table")   # report.md's one table
     assert [row[0] for row in rows] == figures["impedance"]["axes"]
+
+
+@needs_browser
+def test_run_report_signal_viewer_plots_every_recorded_signal(run_dir, browser):
+    names = [n for n in read_results(run_dir / "results.npy").dtype.names if n != "time"]
+    browser.load(run_dir / "report.html")
+    labels = browser.evaluate("[...document.querySelectorAll('#signal-picker label')]"
+                              ".map(l => l.textContent.trim())")
+    assert [label.split(" [")[0] for label in labels] == names
+    assert "plant.pose[1] [m]" in labels and "plant.ext_force[1] [N]" in labels
+    panels = "document.querySelectorAll('#signal-panels canvas').length"
+    assert browser.evaluate(panels) == 2                     # pose [m], forces [N]
+    browser.evaluate("[...document.querySelectorAll('#signal-picker input')]"
+                     ".find(b => b.parentElement.textContent.trim() === 'plant.joint_angle[1] [rad]')"
+                     ".click()")
+    assert browser.evaluate(panels) == 3                     # and a panel in rad
+    inked = browser.evaluate("""[...document.querySelectorAll('#signal-panels canvas')].map(c => {
+        const pixels = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+        let inked = 0; for (let i = 3; i < pixels.length; i += 4) inked += pixels[i] > 0;
+        return inked; })""")
+    assert min(inked) > 2000                                 # axes, labels and curves drawn
+    assert browser.console_errors() == []

@@ -1,4 +1,5 @@
-"""Self-contained HTML pages: one file with its images, video and data inline, no network.
+"""Self-contained HTML pages: one file with its images, video, data and script inline, no
+network.
 
 The run, sweep and analysis reports (cosim.master.run_report, cosim.sweep.page, cosim.analysis.page)
 build their pages with `Page`: a title, a verdict banner, headings, tables, figures, code.
@@ -8,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import html
+import json
 import math
 import re
 from pathlib import Path
@@ -34,6 +36,11 @@ figure { margin: 1em 0; } figcaption { color: #555; font-size: 0.9em; }
 figure img, figure video { max-width: 100%; border: 1px solid #ddd; }
 pre { background: #f6f6f6; padding: 0.8em; overflow-x: auto; font-size: 0.85em; }
 code { font-size: 0.92em; }
+.picker { columns: 4; font-size: 0.8em; max-height: 13em; overflow-y: auto;
+          border: 1px solid #ddd; padding: 0.4em; }
+.picker label { display: block; white-space: nowrap; }
+.readout { font-size: 0.85em; min-height: 1.4em; margin: 0.3em 0; font-variant-numeric: tabular-nums; }
+canvas.signal-panel { width: 100%; border: 1px solid #ddd; margin-bottom: 0.4em; cursor: crosshair; }
 """
 
 
@@ -159,6 +166,18 @@ class Page:
                     block.append(lines[i])
                     i += 1
                 self.parts.append(f"<p>{_inline(' '.join(block))}</p>")
+
+    def raw(self, markup: str) -> None:
+        """Markup as it is (the caller escapes)."""
+        self.parts.append(markup)
+
+    def data(self, element_id: str, value) -> None:
+        """`value` as JSON in a ``<script type="application/json">`` for the page's script."""
+        text = json.dumps(value, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+        self.parts.append(f'<script type="application/json" id="{element_id}">{text}</script>')
+
+    def script(self, code: str) -> None:
+        self.parts.append(f"<script>{code}</script>")
 
     def html(self) -> str:
         return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"

@@ -8,11 +8,16 @@ interrupted run says so in the page's first line.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
+import numpy as np
+
 from cosim.master.html_page import Page
+from cosim.master.results import read_results
 
 REPORT_NAME = "report.html"
+VIEWER_SCRIPT = Path(__file__).with_name("signal_viewer.js")
 ANIMATION_NAMES = ("animation.mp4", "animation.gif")
 TIMING_KEYS = (("stop_time_s", "simulated time [s]"), ("ticks", "base steps"),
                ("wall_time_s", "wall time [s]"), ("realtime_factor", "real-time factor"),
@@ -67,6 +72,46 @@ def verdict_banner(summary: dict) -> tuple[str, str]:
     return "notice", "No verdict: the scenario has no pass figures"
 
 
+MAX_POINTS = 1500          # per signal in the page's viewer (the PNG plots have every sample)
+SHOWN_FIRST = ("plant.pose[1]", "plant.pose[2]", "plant.true_wrench[1]",
+               "plant.true_wrench[2]", "plant.true_wrench[3]", "controller.wrench_est[1]",
+               "controller.wrench_est[2]", "controller.wrench_est[3]")
+
+
+def signal_units(summary: dict) -> dict[str, str]:
+    """Unit per ``component.variable`` from the model descriptions of the run's FMUs."""
+    from fmpy import read_model_description
+
+    units = {}
+    for component, fmu in summary.get("fmus", {}).items():
+        if not Path(fmu["path"]).is_file():
+            continue
+        for variable in read_model_description(fmu["path"], validate=False).modelVariables:
+            unit = variable.unit or (variable.declaredType.unit if variable.declaredType else None)
+            if unit:
+                units[f"{component}.{variable.name}"] = unit
+    return units
+
+
+def signal_data(results: np.ndarray, units: dict[str, str], animation: dict | None) -> dict:
+    """The viewer's data: at most `MAX_POINTS` rows of every recorded signal, their units,
+    the signals shown first, and the animation's start and speed (to follow its time)."""
+    step = max(1, math.ceil(len(results) / MAX_POINTS))
+    rows = results[::step]
+
+    def finite(values):
+        return [float(v) if math.isfinite(v) else None for v in values.astype(float)]
+
+    names = [n for n in results.dtype.names if n != "time"]
+    shown = [n for n in SHOWN_FIRST if n in names] or names[:3]
+    return {"time": finite(rows["time"]),
+            "signals": [{"name": n, "unit": units.get(n), "values": finite(rows[n])}
+                        for n in names],
+            "shown": shown,
+            "animation": None if animation is None else {"start_s": animation["start_s"],
+                                                         "speed": animation["speed"]}}
+
+
 def animation_path(out_dir: Path) -> Path | None:
     """The run's animation in `out_dir`, if `rss6 animate` made one there."""
     return next((out_dir / n for n in ANIMATION_NAMES if (out_dir / n).is_file()), None)
@@ -87,6 +132,17 @@ def write_run_report(out_dir: Path) -> Path:
                               "wrench, contact and mode (rss6 animate)")
     else:
         page.paragraph(f"No animation yet: `rss6 animate {out_dir}` makes one and adds it here.")
+    if (out_dir / "results.npy").is_file():
+        made = out_dir / "animation.json"
+        page.heading("Signals")
+        page.paragraph("Every recorded signal: tick one to plot it (one panel per unit), hover "
+                       "for values, click to move the animation there.")
+        page.raw('<div id="signal-picker" class="picker"></div>'
+                 '<div id="signal-readout" class="readout"></div><div id="signal-panels"></div>')
+        page.data("signal-data", signal_data(
+            read_results(out_dir / "results.npy"), signal_units(summary),
+            json.loads(made.read_text()) if animation is not None and made.is_file() else None))
+        page.script(VIEWER_SCRIPT.read_text())
     plots = sorted(out_dir.glob("*.png"))
     if plots:
         page.heading("Plots")
