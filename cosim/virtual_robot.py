@@ -58,6 +58,7 @@ class PlantSetup:
     signals: dict[str, list[Callable[[float], float]]] = field(default_factory=dict)
     record: list[str] = field(default_factory=list)
     record_interval_s: float | None = None
+    record_if_present: list[str] = field(default_factory=list)   # the master's truth signals
 
 
 class PlantServos:
@@ -88,7 +89,9 @@ class PlantServos:
         self.optional = [base for base in _OPTIONAL if f"{base}[1]" in variables]
         names += [f"{base}[{k}]" for base in self.optional for k in range(1, N_SERVOS + 1)]
         self.registers = self.slave.group(names)
-        self.recorded = self.slave.group(setup.record) if setup.record else None
+        record = list(dict.fromkeys([*setup.record, *(
+            name for name in setup.record_if_present if name in variables)]))
+        self.recorded = self.slave.group(record) if record else None
         every = setup.record_interval_s or setup.step_s
         self.record_every = max(1, round(every / setup.step_s))
         self.rows: list[tuple] = []
@@ -282,6 +285,7 @@ def plant_setup(scenario, sets: Mapping[str, str] | None = None) -> PlantSetup:
     """The plant's part of a scenario (``cosim.master.scenario.Scenario`` or None): step, .ssd and
     scenario parameters, ``[[signals]]`` on plant inputs, recorded plant variables."""
     from cosim.master.paths import DEFAULT_SYSTEM
+    from cosim.master.runner import TRUTH_SIGNALS
     from cosim.master.signals import make_signal
     from cosim.master.ssd import read_ssd
 
@@ -301,5 +305,7 @@ def plant_setup(scenario, sets: Mapping[str, str] | None = None) -> PlantSetup:
         if component == "plant":
             setup.signals.setdefault(variable, []).append(make_signal(spec_))
     setup.record = [name.partition(".")[2] for name in scenario.record if name.startswith("plant.")]
+    setup.record_if_present = [name.partition(".")[2] for name in TRUTH_SIGNALS
+                               if name.startswith("plant.")]
     setup.record_interval_s = scenario.record_interval_s
     return setup

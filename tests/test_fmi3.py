@@ -73,7 +73,7 @@ def test_the_master_runs_the_fmi3_controller_and_bus_with_the_fmi2_results(tmp_p
     summary2, results2 = _run(tmp_path, "fmi2", [])
     summary3, results3 = _run(tmp_path, "fmi3", [("controller", "CascadeController"),
                                                  ("bus", "DynamixelBus")])
-    timing = re.compile(r"wall|realtime|fraction|plots")
+    timing = re.compile(r"wall|realtime|fraction|plots|fmus|overrides")   # not the outcome
     figures = {k: v for k, v in summary2.items() if not timing.search(k)}
     assert figures == {k: summary3[k] for k in figures}
     assert summary3["passed"] is summary2["passed"]

@@ -336,7 +336,9 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
         servo_end_report = wire.stop_servo_end(end) if end is not None else None
     extra_checks = []
     if end is not None:
-        report.results = wire.merge_truth(report.results, end, full.record)
+        plant = FmuSlave("plant", component_sources(full, full_system)["plant"])
+        report.results = wire.merge_truth(report.results, end,
+                                          recorded_signals(full, {**slaves, "plant": plant}))
         extra_checks = wire.checks(end, servo_end_report)
     summary = summarize(full, report, component_steps(loaded, system), extra_checks)
     if end is not None:
