@@ -97,7 +97,11 @@ REGISTERS = (
     Register("goal_acceleration", 73, 1, True, 0, 254, 0),
 )
 ADDRESS = {register.name: register.address for register in REGISTERS}
-_AT = {register.address: register for register in REGISTERS}
+_SPAN = {register.name: (register.address, register.size) for register in REGISTERS}
+_MIN_VOLTAGE, _MAX_VOLTAGE, _PRESENT_VOLTAGE = (ADDRESS[n] for n in (
+    "min_voltage_limit", "max_voltage_limit", "present_voltage"))
+_TEMPERATURE_LIMIT, _PRESENT_TEMPERATURE = ADDRESS["temperature_limit"], ADDRESS["present_temperature"]
+ADDRESS_ID = ADDRESS["id"]
 _OWNER = {}                      # every byte address -> the register holding it
 for _register in REGISTERS:
     for _offset in range(_register.size):
@@ -169,18 +173,19 @@ class Mx64:
 
     @property
     def id(self) -> int:
-        return self.table[ADDRESS["id"]]
+        return self.table[ADDRESS_ID]
 
     def value(self, name: str) -> int:
         """The register `name` as an unsigned integer."""
-        register = _AT[ADDRESS[name]]
-        return int.from_bytes(self.table[register.address:register.address + register.size],
-                              "little")
+        address, size = _SPAN[name]
+        table = self.table
+        return table[address] if size == 1 else table[address] | table[address + 1] << 8
 
     def _put(self, name: str, value: int) -> None:
-        register = _AT[ADDRESS[name]]
-        self.table[register.address:register.address + register.size] = \
-            int(value).to_bytes(register.size, "little")
+        address, size = _SPAN[name]
+        self.table[address] = value & 0xFF
+        if size == 2:
+            self.table[address + 1] = (value >> 8) & 0xFF
 
     @property
     def torque_enabled(self) -> bool:
@@ -220,10 +225,10 @@ class Mx64:
     def alarms(self) -> int:
         """Error bits of the conditions that last (voltage, overheating, overload)."""
         bits = 0
-        voltage = self.value("present_voltage")
-        if not self.value("min_voltage_limit") <= voltage <= self.value("max_voltage_limit"):
+        table = self.table
+        if not table[_MIN_VOLTAGE] <= table[_PRESENT_VOLTAGE] <= table[_MAX_VOLTAGE]:
             bits |= ERROR_VOLTAGE
-        if self.value("present_temperature") > self.value("temperature_limit"):
+        if table[_PRESENT_TEMPERATURE] > table[_TEMPERATURE_LIMIT]:
             bits |= ERROR_OVERHEATING
         if self.overload:
             bits |= ERROR_OVERLOAD
@@ -414,7 +419,10 @@ class ServoBus:
         self.sync_writes = 0
 
     def servo(self, servo_id: int) -> Mx64 | None:
-        return next((s for s in self.servos if s.id == servo_id), None)
+        for servo in self.servos:
+            if servo.table[ADDRESS_ID] == servo_id:
+                return servo
+        return None
 
     def receive(self, data: bytes, now_s: float) -> list[tuple[Packet, list[Reply]]]:
         """Carry out the packets `data` completes; each with the replies it causes, in order."""

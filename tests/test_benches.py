@@ -40,3 +40,10 @@ def test_bench_controller_times_both_fmus_while_tracking():
     # callgrind counted the controller's periods only: thousands of instructions each
     assert figures["instruction_count_steps"] == 200
     assert 1e3 < figures["instructions_per_period"] < 1e6
+
+
+def test_bench_bus_times_a_serial_cycle_and_the_virtual_robot():
+    from cosim.bench_bus import serial_cycle_us, virtual_robot_realtime_factor
+
+    assert 0.0 < serial_cycle_us(20) < 0.5e6           # below the bus's serial timeout
+    assert virtual_robot_realtime_factor(10) > 0.0
