@@ -70,6 +70,10 @@ def run(args: argparse.Namespace) -> int:
                   else f"{key:<26} {value}")
     for line in describe_failed(summary.get("checks", [])):
         print(line)
+    if "hardware" in summary:
+        entry = summary["hardware"]
+        print(f"{'hardware':<26} {entry['servo_end']} on {entry['device']}; loads "
+              f"{'applied' if entry['loads_applied'] else 'NOT applied'}")
     print(f"results, summary.json and plots in {out}/")
     if args.write_reference is not None:
         from cosim.master.paths import REFERENCE_DIR

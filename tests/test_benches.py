@@ -43,7 +43,7 @@ def test_bench_controller_times_both_fmus_while_tracking():
 
 
 def test_bench_bus_times_a_serial_cycle_and_the_virtual_robot():
-    from cosim.bench_bus import serial_cycle_us, virtual_robot_realtime_factor
+    from cosim.bench.bus import serial_cycle_us, virtual_robot_realtime_factor
 
     assert 0.0 < serial_cycle_us(20) < 0.5e6           # below the bus's serial timeout
     assert virtual_robot_realtime_factor(10) > 0.0

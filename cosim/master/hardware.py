@@ -9,6 +9,7 @@ rest (docs/bus.md, "One scenario, either path"):
   recorded plant signals into the results by time, so every figure is computed as in the
   simulated-bus run;
 - a device (real servos, or a virtual robot started apart): the bus measures wall time, the
+  master runs in real time (as with ``scenario.realtime``: paced, overruns reported), the
   run applies no loads, and plant signals are not recorded (the summary says so).
 """
 from __future__ import annotations
@@ -56,7 +57,8 @@ def wire_system(system: SystemStructure) -> SystemStructure:
 
 def wire_scenario(scenario: Scenario, path: str, lockstep: bool) -> Scenario:
     """The scenario's master part: no plant parameters, signals or records; the bus in
-    serial mode on `path` (wire time if `lockstep`)."""
+    serial mode on `path`: wire time if `lockstep`, else wall time with the master paced
+    to the wall clock (real servos move in real time)."""
     plant = lambda name: name.startswith("plant.")      # noqa: E731
     parameters = {k: v for k, v in scenario.parameters.items() if not plant(k)}
     parameters.update({"bus.serial_mode": True, "bus.serial_device": path,
@@ -65,6 +67,7 @@ def wire_scenario(scenario: Scenario, path: str, lockstep: bool) -> Scenario:
         parameters["bus.serial_timeout"] = SERIAL_TIMEOUT_S
     order = [c for c in scenario.order if c != "plant"] if scenario.order else None
     return replace(scenario, parameters=parameters, order=order,
+                   realtime=scenario.realtime or not lockstep,
                    components={k: v for k, v in scenario.components.items() if k != "plant"},
                    signals=[s for s in scenario.signals if not plant(s["target"])],
                    record=[r for r in scenario.record if not plant(r)])
