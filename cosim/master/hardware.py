@@ -89,12 +89,16 @@ def start_virtual_robot(scenario: Scenario, path: str, out_dir: Path, sets) -> S
     if plant_source is not None:
         command += ["--plant", str(plant_source)]
     command += [f"--set={k}={v}" for k, v in (sets or {}).items() if k.startswith("plant.")]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, start_new_session=True)
+    # Its messages go to a file (a pipe nobody reads during the run could fill and stall it);
+    # its own session keeps a terminal's Ctrl-C for the run, which then stops it.
+    log = out_dir / "virtual_robot.log"
+    with open(log, "w") as stderr:
+        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=stderr, text=True,
+                                   start_new_session=True)
     line = process.stdout.readline().strip()
     if not line.startswith("/dev/"):
         process.wait(timeout=START_TIMEOUT_S)
-        message = process.stderr.read().strip().splitlines()
+        message = log.read_text().strip().splitlines()
         raise ScenarioError(f"--hardware {path}: the virtual robot did not start: "
                             f"{message[-1] if message else 'no message'}")
     return ServoEnd(path, process, record)
