@@ -10,9 +10,9 @@ from cosim.master import hardware
 from cosim.master.paths import resolve_scenario
 from cosim.master.runner import run_scenario
 
-# (scenario, stop time: None = its own length) -- track_circle shortened from 10 s to 4 s
-# (1.5 s settling + 1.3 periods of the circle) to keep the suite's time reasonable.
-CASES = [("track_circle", 4.0), ("collision", None), ("comply_platform", None)]
+# (scenario, stop time: None = its own length): each at its full length (about 25 s of the
+# suite for track_circle's 10 s, both paths).
+CASES = [("track_circle", None), ("collision", None), ("comply_platform", None)]
 FIGURES = {"track_circle": ["rms_error_pct", "max_error_mm"],
            "collision": ["detect_ms", "stop_ms"],
            "comply_platform": ["direction_error_deg", "return_error_mm"]}
