@@ -218,3 +218,20 @@ def test_command_serves_the_sdk_and_removes_its_link_on_sigterm(tmp_path, monkey
     assert not link.exists() and not link.is_symlink()
     report = process.stderr.read()
     assert "mode realtime" in report and "max_lateness_s" in report
+
+
+def test_a_plant_that_reports_voltage_temperature_or_overload_sets_the_alarm_bits():
+    """Optional plant outputs (beyond the contract) become the firmware's lasting bits."""
+    from cosim.virtual_robot import _load_present
+    from models.mx64_firmware import ERROR_OVERHEATING, ERROR_OVERLOAD, ERROR_VOLTAGE, Mx64
+
+    servo = Mx64(1)
+    servo.write(18, b"\x00")                                 # no shutdown: keep reporting
+    registers = {"dxl_present_position": 2048, "dxl_present_speed": 0, "dxl_present_load": 0,
+                 "dxl_current": 2048}
+    _load_present(servo, registers)
+    assert servo.alarms() == 0
+    _load_present(servo, {**registers, "dxl_present_voltage": 45, "dxl_overload": 1})
+    assert servo.alarms() == ERROR_VOLTAGE | ERROR_OVERLOAD
+    _load_present(servo, {**registers, "dxl_present_voltage": 120, "dxl_present_temperature": 85})
+    assert servo.alarms() == ERROR_OVERHEATING
