@@ -85,3 +85,16 @@ def test_real_servos_on_the_path_get_no_loads_and_the_summary_says_so(tmp_path):
     assert summary["passed"] is False                     # no plant truth: no figures
     finite = next(c for c in summary["checks"] if c["name"] == "finite_signals")
     assert not finite["passed"] and finite["detail"].startswith("plant.pose[1] from t = 0 s")
+
+
+def test_any_plant_of_the_role_behind_the_wire(tmp_path):
+    """--swap plant=... reaches the virtual robot (--plant): the MuJoCo plant, same figures."""
+    from rss6.paths import REPO_ROOT
+
+    swaps = {"plant": REPO_ROOT / "fmus" / "build" / "Rss6PlantMuJoCo.fmu"}
+    sets = {"scenario.stop_time_s": "2.0"}
+    simulated = run_scenario(resolve_scenario("track_circle"), tmp_path / "sim", sets, swaps)
+    wire = run_scenario(resolve_scenario("track_circle"), tmp_path / "wire", sets, swaps,
+                        hardware=str(tmp_path / "robot"))
+    assert wire["passed"], wire["failed_checks"]
+    assert wire["rms_error_pct"] == pytest.approx(simulated["rms_error_pct"], abs=1e-12)
