@@ -89,9 +89,9 @@ def test_real_servos_on_the_path_get_no_loads_and_the_summary_says_so(tmp_path):
 
 def test_any_plant_of_the_role_behind_the_wire(tmp_path):
     """--swap plant=... reaches the virtual robot (--plant): the MuJoCo plant, same figures."""
-    from rss6.paths import REPO_ROOT
+    from cosim.master.paths import FMU_BUILD_DIR
 
-    swaps = {"plant": REPO_ROOT / "fmus" / "build" / "Rss6PlantMuJoCo.fmu"}
+    swaps = {"plant": FMU_BUILD_DIR / "Rss6PlantMuJoCo.fmu"}
     sets = {"scenario.stop_time_s": "2.0"}
     simulated = run_scenario(resolve_scenario("track_circle"), tmp_path / "sim", sets, swaps)
     wire = run_scenario(resolve_scenario("track_circle"), tmp_path / "wire", sets, swaps,
