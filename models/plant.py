@@ -340,7 +340,7 @@ OUTPUTS: dict[str, tuple[int, bool]] = {
     if causality == "output"}
 # Outputs are computed lazily, a group at a time, on the first read after a step: a master
 # reads the servo registers every bus cycle and the truth only when it records.
-_OUTPUT_GROUP_OF = {
+OUTPUT_GROUP_OF = {
     "dxl_present_position": "registers", "dxl_present_speed": "registers",
     "dxl_present_load": "registers", "dxl_current": "registers",
     "pose": "platform", "twist": "platform",
@@ -348,7 +348,7 @@ _OUTPUT_GROUP_OF = {
     "applied_wrench": "loads", "contact_point": "loads", "contact_force": "loads",
     "true_wrench": "true_wrench", "constraint_error": "constraint_error",
 }
-_OUTPUT_GROUPS = tuple(dict.fromkeys(_OUTPUT_GROUP_OF.values()))
+_OUTPUT_GROUPS = tuple(dict.fromkeys(OUTPUT_GROUP_OF.values()))
 # the groups that read the ext_* inputs: computed before a new ext_* value replaces the old
 _INPUT_READING_GROUPS = ("loads", "true_wrench")
 _OUTPUT_DTYPES = {name: np.int64 if integer else float for name, (_, integer) in OUTPUTS.items()}
@@ -900,7 +900,7 @@ class Rss6PlantSim:
         Outputs are computed lazily: a step only marks them stale, and a master reads a
         few of them. The list is the plant's own (do not modify); the next step replaces it.
         """
-        group = _OUTPUT_GROUP_OF[base]
+        group = OUTPUT_GROUP_OF[base]
         if group in self._stale:
             self._refresh(group)
         return self._values[base]

@@ -21,7 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "compare": ("rss6.compare", "compare a result with a reference, per-signal tolerances"),
     "scenarios": ("rss6.scenarios", "list the committed scenarios, one line each"),
     "analyse": ("rss6.analyse", "stability of the servo and impedance loops: report.md, report.html, analysis.json, PNG figures"),
-    "hosts": ("rss6.fmu_hosts", "run every FMU in fmus/build/ in fmusim, FMUComplianceChecker and fmpy at 1 and 2 ms: a pass/fail table (--out FILE writes it)"),
+    "hosts": ("rss6.hosts", "run every FMU in fmus/build/ in fmusim, FMUComplianceChecker and fmpy at 1 and 2 ms: a pass/fail table (--out FILE writes it)"),
     "servo-emulator": ("rss6.servo_emulator", "emulate six MX-64 servos (Protocol 1.0) on a pseudo-terminal; prints its path"),
     "virtual-robot": ("rss6.virtual_robot", "six MX-64T servos on a pseudo-terminal moved by a plant FMU (lock-step or real time); prints its path"),
 }

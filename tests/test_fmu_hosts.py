@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from rss6 import fmu_hosts
+from cosim.master import hosts as fmu_hosts
 from cosim.master.paths import FMU_BUILD_DIR, REPO_ROOT
 
 pytestmark = pytest.mark.skipif(not fmu_hosts.tools_present(),

@@ -27,7 +27,7 @@ typedef struct {
     int integer[PLANT_N_INTEGER];
     char strings[PLANT_N_STRINGS][PLANT_STRING_CAPACITY];
     unsigned char dirty[PLANT_N_GROUPS];  /* input group written since the last step */
-    unsigned char fresh[PLANT_N_GROUPS];  /* output group computed for the present state */
+    unsigned char fresh[PLANT_N_GROUPS];  /* output group in the arrays (set by the slave) */
     PyObject *slave;                      /* the Python PlantSlave, NULL before/after */
     const FmuEnv *env;                    /* for logging from getters and release */
 } PlantData;
@@ -121,28 +121,29 @@ static fmi2Status exit_initialization(void *data, const FmuEnv *env)
     if (slave_module == NULL) {
         slave_module = load_slave_module(resources);
     }
-    PyObject *reals = NULL, *integers = NULL, *dirty = NULL;
+    memset(d->fresh, 0, sizeof d->fresh);
+    PyObject *views[4] = {NULL, NULL, NULL, NULL};
     if (slave_module != NULL) {
-        reals = python->memory_view((char *)d->real, sizeof d->real, PY_BUFFER_WRITE);
-        integers = python->memory_view((char *)d->integer, sizeof d->integer, PY_BUFFER_WRITE);
-        dirty = python->memory_view((char *)d->dirty, sizeof d->dirty, PY_BUFFER_WRITE);
+        views[0] = python->memory_view((char *)d->real, sizeof d->real, PY_BUFFER_WRITE);
+        views[1] = python->memory_view((char *)d->integer, sizeof d->integer, PY_BUFFER_WRITE);
+        views[2] = python->memory_view((char *)d->dirty, sizeof d->dirty, PY_BUFFER_WRITE);
+        views[3] = python->memory_view((char *)d->fresh, sizeof d->fresh, PY_BUFFER_WRITE);
     }
-    if (reals != NULL && integers != NULL && dirty != NULL) {
-        d->slave = python->call_method(slave_module, "PlantSlave", "OOOsss", reals, integers,
-                                       dirty, d->strings[0], d->strings[1], PLANT_LAYOUT);
+    if (views[0] != NULL && views[1] != NULL && views[2] != NULL && views[3] != NULL) {
+        d->slave = python->call_method(slave_module, "PlantSlave", "OOOOsss", views[0],
+                                       views[1], views[2], views[3], d->strings[0],
+                                       d->strings[1], PLANT_LAYOUT);
     }
     fmi2Status status = fmi2OK;
     if (d->slave == NULL) {
         status = python_failed(env, "fmi2ExitInitializationMode");
     }
-    PyObject *views[] = {reals, integers, dirty};
-    for (size_t i = 0; i < 3; ++i) {
+    for (size_t i = 0; i < 4; ++i) {
         if (views[i] != NULL) {
             python->dec_ref(views[i]);
         }
     }
     py_leave(token);
-    memset(d->fresh, 0, sizeof d->fresh);
     return status;
 }
 
@@ -195,8 +196,7 @@ static FmuAccess refresh(const PlantData *constant, int group)
         python_failed(d->env, "fmi2Get*");
         access = FMU_ACCESS_MODEL_FAILED;
     } else {
-        python->dec_ref(result);
-        d->fresh[group] = 1;
+        python->dec_ref(result); /* the slave marked the groups it filled */
     }
     py_leave(token);
     return access;

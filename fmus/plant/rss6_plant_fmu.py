@@ -22,7 +22,7 @@ import numpy as np
 
 from models import mx64
 from models.params import load_robot
-from models.plant import Obstacle, Rss6PlantSim, crank_angles
+from models.plant import OUTPUT_GROUP_OF, Obstacle, Rss6PlantSim, crank_angles
 from models.plant_variables import STRINGS, VARIABLES
 
 STRING_CAPACITY = 4096
@@ -100,13 +100,14 @@ def element_names(base: str, size: int) -> list[str]:
 class PlantSlave:
     """One FMU instance's plant, on the binary's arrays.
 
-    ``reals``, ``integers`` and ``dirty`` are writable memoryviews of the instance's C
-    arrays (float64, int32, one byte per group: set by the binary when an input of the group
-    is written). Raises on bad parameters (the binary logs the exception and answers
-    fmi2Error).
+    ``reals``, ``integers``, ``dirty`` and ``fresh`` are writable memoryviews of the
+    instance's C arrays (float64, int32, and one byte per group: ``dirty`` set by the binary
+    when an input of the group is written, ``fresh`` set here when an output group is in the
+    arrays for the present state). Raises on bad parameters (the binary logs the exception
+    and answers fmi2Error).
     """
 
-    def __init__(self, reals, integers, dirty, robot_file: str, robot_overrides: str,
+    def __init__(self, reals, integers, dirty, fresh, robot_file: str, robot_overrides: str,
                  binary_layout: str):
         if binary_layout != layout_text():
             raise RuntimeError("the FMU's binary and its Python code come from different "
@@ -114,9 +115,15 @@ class PlantSlave:
         self.arrays = {"Real": np.frombuffer(reals, dtype=np.float64),
                        "Integer": np.frombuffer(integers, dtype=np.int32)}
         self.dirty = np.frombuffer(dirty, dtype=np.uint8)
+        self.fresh = np.frombuffer(fresh, dtype=np.uint8)
         self.rows = {base: (kind, slice(first, first + size))
                      for base, kind, first, size, _ in layout()}
         self.groups = [base for base, *_, group in layout() if group >= 0]
+        # the binary's output groups the plant computes together (registers, platform, ...)
+        self.siblings = [[g for g, other in enumerate(self.groups)
+                          if OUTPUT_GROUP_OF.get(other) == OUTPUT_GROUP_OF[base]]
+                         if base in OUTPUT_GROUP_OF else [index]
+                         for index, base in enumerate(self.groups)]
         robot = load_robot(robot_file or None, parse_overrides(robot_overrides))
         kind = int(self._values("obstacle_kind")[0])
         if kind not in (0, 1, 2):
@@ -159,10 +166,14 @@ class PlantSlave:
         self.plant.do_step(t, h)
 
     def fill(self, group: int) -> None:
-        """Write one output group of the present state into the binary's array."""
-        base = self.groups[group]
-        kind, where = self.rows[base]
-        self.arrays[kind][where] = self.plant.output_values(base)
+        """Write an output group of the present state into the binary's arrays, with the
+        groups the plant computes with it (one call for the 24 servo registers)."""
+        arrays, rows, output_values = self.arrays, self.rows, self.plant.output_values
+        for sibling in self.siblings[group]:
+            base = self.groups[sibling]
+            kind, where = rows[base]
+            arrays[kind][where] = output_values(base)
+            self.fresh[sibling] = 1
 
     def close(self) -> None:
         self.plant.close()

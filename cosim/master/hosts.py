@@ -1,4 +1,4 @@
-"""`rss6 hosts`: every FMU in fmus/build/ run by three FMI importers, results compared.
+"""Every FMU in fmus/build/ run by three FMI importers, results compared (`rss6 hosts`).
 
 Hosts: fmpy (``simulate_fmu``, in this process: the reference), fmusim (the Modelica
 Association's simulator, Rust) and FMUComplianceChecker (over FMI Library, C), both
@@ -188,28 +188,3 @@ def markdown(rows: list[HostRun]) -> str:
 def tools_present() -> bool:
     return all(os.access(tool(host), os.X_OK) for host in HOSTS)
 
-
-def configure(parser) -> None:
-    parser.add_argument("--out", type=Path, metavar="FILE",
-                        help="also write the markdown table to FILE")
-    parser.add_argument("fmus", nargs="*", type=Path, metavar="FMU",
-                        help="FMUs to run (default: every FMU in fmus/build/ and fmus/build/fmi3/)")
-
-
-def run(args) -> int:
-    missing = [str(tool(host)) for host in HOSTS if not os.access(tool(host), os.X_OK)]
-    if missing:
-        print(f"rss6 hosts: the FMI hosts are missing: {', '.join(missing)}")
-        return 2
-    absent = [str(path) for path in args.fmus if not path.is_file()]
-    if absent:
-        print(f"rss6 hosts: no such FMU: {', '.join(absent)}")
-        return 2
-    rows = matrix(args.fmus or None)
-    table = markdown(rows)
-    print(table, end="")
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(table)
-        print(f"wrote {args.out}")
-    return 0 if all(row.passed for row in rows) else 1
