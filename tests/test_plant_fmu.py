@@ -154,3 +154,17 @@ def test_overrides_reach_the_true_robot(tmp_path):
     instance.close()
     assert z_fmu == pytest.approx(plants["heavy"].get("pose[3]"), abs=1e-12)
     assert abs(z_fmu - plants["default"].get("pose[3]")) > 1e-5   # the heavier platform sags more
+
+
+def test_the_fmu_steps_from_a_thread_that_is_not_the_interpreters_main_thread():
+    # Python's lock is taken with the GILState API on whatever thread calls: a worker thread
+    # (as a threaded master would use) must not wait for a lock its own thread holds
+    import threading
+
+    results = []
+    worker = threading.Thread(target=lambda: results.append(simulate_fmu(
+        str(FMU_PATH), stop_time=0.01, step_size=1e-3, output=["pose[3]"])), daemon=True)
+    worker.start()
+    worker.join(timeout=120)
+    assert not worker.is_alive(), "the FMU hung in a worker thread"
+    assert 0.2 < results[0][-1]["pose[3]"] < 0.3

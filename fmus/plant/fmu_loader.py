@@ -34,7 +34,9 @@ def load(python_dir: str):
             raise ModuleNotFoundError(
                 f"{error}: Rss6Plant.fmu needs a Python with exudyn and numpy; this one is "
                 f"{sys.version.split()[0]} at {sys.prefix} with sys.path {sys.path[1:]} "
-                f"(set RSS6_PLANT_PYTHONPATH, see docs/fmus.md)") from None
+                f"(in a Python host, install them into the host's Python; in any other "
+                f"host, set RSS6_PLANT_PYTHONPATH or RSS6_PLANT_LIBPYTHON: docs/fmus.md)"
+            ) from None
         loaded = {name: sys.modules.pop(name) for name in list(sys.modules) if ours(name)}
         foreign = sorted(name for name, m in loaded.items()
                          if getattr(m, "__file__", None)
