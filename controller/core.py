@@ -28,6 +28,8 @@ JOINT_NAMES = ("crank angle theta1", "elbow angle theta2", "rod tilt theta3",
 class ControllerCoreError(RuntimeError):
     """Base class of every error the controller core reports."""
 
+    exit_status = 2     # the command line's status for bad input (rss6.cli)
+
 
 class LibraryNotBuilt(ControllerCoreError):
     """The shared library is missing: run ``make setup``."""

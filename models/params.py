@@ -10,6 +10,7 @@ This module is pure Python + NumPy: it imports neither exudyn nor fmpy.
 from __future__ import annotations
 
 import copy
+import json
 import math
 import tomllib
 from dataclasses import dataclass
@@ -24,6 +25,8 @@ N_LEGS = 6
 
 class ParameterError(ValueError):
     """A parameter file or override is malformed; the message names the key."""
+
+    exit_status = 2     # the command line's status for bad input (rss6.cli)
 
 
 # key -> (kind, shape, lower, upper). kind: "float", "int", "str".
@@ -128,12 +131,13 @@ SCHEMA: dict[str, tuple[str, tuple[int, ...], Any, Any]] = {
 }
 
 
-def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"a": {"b": 1}}`` -> ``{"a.b": 1}`` (tables to dotted keys)."""
     flat: dict[str, Any] = {}
     for key, value in tree.items():
         dotted = f"{prefix}{key}"
         if isinstance(value, Mapping):
-            flat.update(_flatten(value, dotted + "."))
+            flat.update(flatten(value, dotted + "."))
         else:
             flat[dotted] = value
     return flat
@@ -170,6 +174,60 @@ def _check_value(key: str, value: Any, spec: tuple[str, tuple[int, ...], Any, An
             raise ParameterError(f"{key}: must be finite, got {item!r}")
         if (lower is not None and item < lower) or (upper is not None and item > upper):
             raise ParameterError(f"{key}: {item!r} is outside [{lower}, {upper}]")
+
+
+def check_parameter(name: str, value: Any) -> None:
+    """Check one parameter, ``key`` or one element ``key[i]`` (1-based) of a list key,
+    against :data:`SCHEMA` (type, shape, bounds; not the relations between keys): what a
+    component named after robot.toml keys (the controller FMU) is given one by one.
+
+    Raises
+    ------
+    ParameterError
+        Naming the parameter and what is expected.
+    """
+    key, bracket, index = name.partition("[")
+    if key not in SCHEMA:
+        raise ParameterError(f"{name}: no such parameter")
+    kind, shape, lower, upper = SCHEMA[key]
+    if not bracket:
+        _check_value(key, value, SCHEMA[key])
+        return
+    if not (shape and index.endswith("]") and index[:-1].isdigit()
+            and 1 <= int(index[:-1]) <= shape[0]):
+        raise ParameterError(f"{name}: {key} has no such element")
+    _check_value(name, value, (kind, (), lower, upper))
+
+
+def parse_overrides(text: str) -> dict:
+    """``'{"a.b": 1}'`` (JSON) or ``'a.b=1; c.d=[1, 2]'`` to a dict of dotted keys.
+
+    Raises
+    ------
+    ParameterError
+        The text is neither, naming the offending part.
+    """
+    text = text.strip()
+    if not text:
+        return {}
+    if text.startswith("{"):
+        try:
+            parsed = json.loads(text)
+        except json.JSONDecodeError as error:
+            raise ParameterError(f"robot_overrides: not valid JSON: {error}") from None
+        if not isinstance(parsed, dict):
+            raise ParameterError("robot_overrides: JSON must be an object of dotted keys")
+        return parsed
+    overrides = {}
+    for item in filter(None, (part.strip() for part in text.split(";"))):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ParameterError(f"robot_overrides: '{item}' is not key=value")
+        try:
+            overrides[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            overrides[key.strip()] = value.strip()
+    return overrides
 
 
 def _check_relations(flat: Mapping[str, Any]) -> None:
@@ -287,18 +345,22 @@ def load_robot(path: str | Path | None = None,
     except tomllib.TOMLDecodeError as error:
         raise ParameterError(f"{source}: not valid TOML: {error}") from None
     tree = copy.deepcopy(tree)
-    for dotted, value in (overrides or {}).items():
-        _set_dotted(tree, dotted, value)
-    flat = _flatten(tree)
-    for key in SCHEMA:
-        if key not in flat:
-            raise ParameterError(f"{key}: missing from {source}")
-    for key, value in flat.items():
-        if key in SCHEMA:
-            _check_value(key, value, SCHEMA[key])
-        else:
-            raise ParameterError(f"{key}: unknown parameter in {source}")
-    _check_relations(flat)
+    try:
+        for dotted, value in (overrides or {}).items():
+            _set_dotted(tree, dotted, value)
+        flat = flatten(tree)
+        for key in SCHEMA:
+            if key not in flat:
+                raise ParameterError(f"{key}: missing")
+        for key, value in flat.items():
+            if key in SCHEMA:
+                _check_value(key, value, SCHEMA[key])
+            else:
+                raise ParameterError(f"{key}: unknown parameter")
+        _check_relations(flat)
+    except ParameterError as error:   # name the file (and whether an override did it)
+        where = f"{source}{' with overrides' if overrides else ''}"
+        raise ParameterError(f"{where}: {error}") from None
     base_points, motor_frames, anchors = derive_leg_geometry(flat)
     return RobotParams(values=flat, base_points_B=base_points, motor_frames_B=motor_frames,
                        platform_anchors_P=anchors, source=source)

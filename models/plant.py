@@ -33,6 +33,8 @@ DRIVE_MODES = ("servo", "spring")
 class PlantError(ValueError):
     """Bad input to the plant (variable name, value, body index, configuration)."""
 
+    exit_status = 2     # the command line's status for bad input (rss6.cli)
+
 
 @dataclass(frozen=True)
 class Obstacle:

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.core import ControllerCore
-from models.params import RobotParams, load_robot
+from controller.core import ControllerCore, ControllerCoreError
+from models.params import ParameterError, RobotParams, load_robot
 
 
 def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -119,6 +119,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     pose = np.asarray(args.pose, dtype=float) if args.pose else robot.home_pose
-    draw_robot(robot, pose, args.out)
+    shown = " ".join(f"{v:g}" for v in pose)
+    if not np.all(np.isfinite(pose)):
+        raise ParameterError(f"--pose {shown}: must be six finite numbers")
+    try:
+        draw_robot(robot, pose, args.out)
+    except ControllerCoreError as error:   # a pose the robot cannot reach, or singular
+        raise ParameterError(f"--pose {shown}: {str(error).split(': ', 1)[-1]}") from None
     print(f"wrote {args.out}")
     return 0

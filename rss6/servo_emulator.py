@@ -25,6 +25,8 @@ LOAD_PER_TICK_ERROR = 4           # emulated load units per tick of position err
 class EmulatorError(RuntimeError):
     """The emulator cannot start (bad IDs, a time constant that is not positive)."""
 
+    exit_status = 2     # the command line's status for bad input (rss6.cli)
+
 
 def _direction_register(value: float, unit: float) -> int:
     """0..1023 for the positive sense, 1024..2047 (bit 10 set) for the negative one."""

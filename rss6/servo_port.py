@@ -27,6 +27,8 @@ SLEEP_FLOOR_S = 50e-6     # return delays shorter than this are not slept (the p
 class PortError(RuntimeError):
     """The port cannot start (device missing, unsupported baud rate, link path taken)."""
 
+    exit_status = 2     # the command line's status for bad input (rss6.cli)
+
 
 def check_link(path: str) -> None:
     """Refuse a link path that exists, unless it is a dangling symlink (a killed run's).

@@ -85,7 +85,9 @@ def test_robot_targets_become_scaled_plant_overrides(tmp_path):
     run = design_runs(study)[5]
     nominal = load_robot()
     sets = run_sets(study, run, nominal.values)
-    overrides = json.loads(sets["plant.robot_overrides"])
+    assert "plant.robot_overrides" not in sets     # the truth goes as robot.<key> sets
+    overrides = {k.removeprefix("robot."): json.loads(v) for k, v in sets.items()
+                 if k.startswith("robot.")}
     assert overrides["inertia.platform.mass"] == pytest.approx(
         nominal["inertia.platform.mass"] * run.values["platform_mass"])
     np.testing.assert_allclose(overrides["inertia.crank.inertia"],

@@ -11,3 +11,5 @@ analyse``). See docs/analysis.md.
 
 class AnalysisError(ValueError):
     """An analysis input is malformed or outside what the model covers; the message says which."""
+
+    exit_status = 2     # the command line's status for bad input (rss6.cli)

@@ -11,6 +11,8 @@ from pathlib import Path
 class CosimError(Exception):
     """Base class of every error the master raises on purpose."""
 
+    exit_status = 2     # the command line's status (rss6.cli): bad input or configuration
+
 
 class ScenarioError(CosimError):
     """A scenario TOML, an `.ssd` file or a `--set`/`--swap` option is malformed.
@@ -33,6 +35,19 @@ class ContractError(CosimError):
         self.problems = list(problems)
 
 
+class InitializationError(CosimError):
+    """A component refused its parameters while being set up, before the first step.
+
+    The message names the component and carries its FMU's log lines (which name the
+    parameter).
+    """
+
+    def __init__(self, component: str, reason: str):
+        self.component = component
+        self.reason = reason
+        super().__init__(f"{component} refused its set-up before the first step: {reason}")
+
+
 class SimulationError(CosimError):
     """A component failed during the run; the results recorded so far are kept.
 
@@ -51,6 +66,8 @@ class SimulationError(CosimError):
     results_path : Path or None
         Where those rows were written (set by `run_scenario` when it has an output folder).
     """
+
+    exit_status = 1     # a run that failed
 
     def __init__(self, component: str, step: int, time_s: float, reason: str,
                  results=None, results_path: Path | None = None):

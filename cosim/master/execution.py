@@ -25,7 +25,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from cosim.master.errors import SimulationError
+from cosim.master.errors import InitializationError, SimulationError
 from cosim.master.recorder import RealTimeTimer, Recorder, record_dtype
 from cosim.master.slave import Slave, VariableGroup
 
@@ -66,6 +66,8 @@ class RunReport:
         Real-time mode: base steps that finished later than the wall clock allowed.
     max_lateness_s : float
         Real-time mode: largest lag behind the wall clock.
+    interrupted_at_s : float or None
+        The time the run stopped at on a `StopRequest` (None: it ran to its stop time).
     """
 
     results: np.ndarray
@@ -75,6 +77,20 @@ class RunReport:
     exchange_wall_time_s: dict[str, float] = field(default_factory=dict)
     overruns: int = 0
     max_lateness_s: float = 0.0
+    interrupted_at_s: float | None = None
+
+
+class StopRequest:
+    """A request to stop a run at its current step, e.g. from a signal handler: `Execution.run`
+    looks at ``requested`` before every tick (an attribute read, nothing more)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self.reason = ""
+
+    def request(self, reason: str) -> None:
+        if not self.requested:
+            self.requested, self.reason = True, reason
 
 
 def split_name(qualified: str) -> tuple[str, str]:
@@ -339,11 +355,17 @@ class Execution:
     # -- running ------------------------------------------------------------------------------
     def run(self, stop_tick: int, algorithm: FixedStepAlgorithm | None = None,
             start_time_s: float = 0.0, realtime: bool = False,
-            progress: Callable[[int, int], None] | None = None) -> RunReport:
+            progress: Callable[[int, int], None] | None = None,
+            stop: StopRequest | None = None) -> RunReport:
         """Set up every slave, step until `stop_tick`, end every slave; return a `RunReport`.
+
+        With `stop` requested the loop ends before its next tick: the report holds the rows
+        so far (the last one at the tick it stopped at) and ``interrupted_at_s``.
 
         Raises
         ------
+        InitializationError
+            A slave failed while being set up or started (nothing stepped).
         SimulationError
             A slave failed; it carries the component, tick, time and the rows recorded so far.
         """
@@ -355,12 +377,18 @@ class Execution:
         report = RunReport(results=np.zeros(0), ticks=0, wall_time_s=0.0)
         self._start_time_s, self._tick = start_time_s, 0
         self._current = ordered[0] if ordered else None
+        self._stepping = False
+        stop = stop if stop is not None else StopRequest()
         try:
             self._set_up(ordered, start_time_s + stop_tick * self.base_step_s)
             self._start(ordered, algorithm)
+            self._stepping = True
             accessors = self._accessors(columns)
             wall_start = wallclock.perf_counter()
-            self._step_until(stop_tick, ordered, algorithm, recorder, accessors, timer, progress)
+            self._step_until(stop_tick, ordered, algorithm, recorder, accessors, timer, progress,
+                             stop)
+            if stop.requested:
+                report.interrupted_at_s = start_time_s + self._tick * self.base_step_s
             recorder.append(self._row(start_time_s + self._tick * self.base_step_s, accessors,
                                       self._snapshot(ordered)))
             report.wall_time_s = wallclock.perf_counter() - wall_start
@@ -414,15 +442,16 @@ class Execution:
     def _step_until(self, stop_tick: int, ordered: list[_Binding],
                     algorithm: FixedStepAlgorithm, recorder: Recorder, accessors,
                     timer: RealTimeTimer | None,
-                    progress: Callable[[int, int], None] | None) -> None:
-        """The stepping loop: per tick a row if due, the due slaves, the pacing, the progress."""
+                    progress: Callable[[int, int], None] | None, stop: StopRequest) -> None:
+        """The stepping loop: per tick a row if due, the due slaves, the pacing, the progress;
+        it ends before a tick once `stop` is requested."""
         h = self.base_step_s
         schedule = algorithm.schedule(ordered)
         cycle = len(schedule)
         progress_every = max(1, stop_tick // 100)
         if timer is not None:
             timer.start()
-        while self._tick < stop_tick:
+        while self._tick < stop_tick and not stop.requested:
             tick = self._tick
             record_now = tick % self._record_every == 0
             if record_now:
@@ -436,12 +465,18 @@ class Execution:
             if progress is not None and tick % progress_every == 0:
                 progress(tick, stop_tick)
 
-    def _failure(self, error: Exception, recorder: Recorder) -> SimulationError:
+    def _failure(self, error: Exception,
+                 recorder: Recorder) -> SimulationError | InitializationError:
         """The SimulationError of a run that `error` ended: where, why (with the FMU's last
-        log lines) and the rows recorded so far."""
+        log lines) and the rows recorded so far; an InitializationError if no slave had
+        stepped yet (the FMU's own log lines name the parameter it refused)."""
         current = self._current
         reason = f"{type(error).__name__}: {error}"
         log = getattr(current.slave, "last_log", None) if current is not None else None
+        if not self._stepping:
+            said = "; ".join(line for line in (log() if log is not None else "").splitlines()
+                             if line.startswith("[") and "] Traceback" not in line)
+            return InitializationError(current.name if current else "?", said or reason)
         if log is not None and log():
             reason += "\nlast FMU log messages:\n" + log()
         return SimulationError(current.name if current else "?", self._tick,

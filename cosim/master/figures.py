@@ -7,6 +7,7 @@ so the scenario must record them.
 """
 from __future__ import annotations
 
+import inspect
 from typing import Callable, Mapping
 
 import numpy as np
@@ -310,6 +311,56 @@ FIGURES: dict[str, Callable[..., dict]] = {
     "tracking": tracking, "id_check": id_check, "wrench_static": wrench_static,
     "collision": collision, "comply": comply, "wrench_bodies": wrench_bodies,
 }
+
+
+def _option_problem(name: str, value, annotation: str) -> str | None:
+    """What is wrong with option `name` = `value` of a kind whose parameter is annotated
+    `annotation` (a string: the module uses postponed annotations), or None."""
+    if value is None and "None" in annotation:
+        return None
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if "float" in annotation and number:
+        return None if np.isfinite(value) else f"must be finite, got {value!r}"
+    if annotation.startswith("int") and isinstance(value, int) and not isinstance(value, bool):
+        return None
+    if "str" in annotation and isinstance(value, str):
+        return None
+    if "list" in annotation and isinstance(value, list) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+            for v in value):
+        return None
+    return f"must be {annotation.replace(' | None', '')}, got {value!r}"
+
+
+def figures_problem(options: Mapping[str, object]) -> tuple[str, str] | None:
+    """(key, what is wrong) with a scenario's ``[figures]`` table, or None: the kinds are
+    known, every option is a parameter of the kind with a value of its type, and every
+    parameter without a default is given. Checked when the scenario is loaded, so a typo
+    stops the run before its first step."""
+    options = dict(options)
+    kind = options.pop("kind", None)
+    also = options.pop("also", [])
+    if kind is None:
+        return ("kind", "missing (the other options belong to a kind)") if options else None
+    if kind not in FIGURES:
+        return "kind", f"{kind!r} is not a figures kind; kinds: {', '.join(FIGURES)}"
+    if not (isinstance(also, list) and all(isinstance(a, str) for a in also)):
+        return "also", f"must be a list of kind names, got {also!r}"
+    for extra in also:
+        if extra not in FIGURES:
+            return "also", f"{extra!r} is not a figures kind; kinds: {', '.join(FIGURES)}"
+    parameters = dict(list(inspect.signature(FIGURES[kind]).parameters.items())[1:])
+    for name, value in options.items():
+        if name not in parameters:
+            return name, (f"not an option of kind {kind!r} (its options: "
+                          f"{', '.join(parameters)})")
+        problem = _option_problem(name, value, str(parameters[name].annotation))
+        if problem:
+            return name, problem
+    for name, parameter in parameters.items():
+        if parameter.default is inspect.Parameter.empty and name not in options:
+            return name, f"missing (kind {kind!r} needs it)"
+    return None
 
 
 def compute_figures(options: Mapping[str, object], results: np.ndarray) -> dict:

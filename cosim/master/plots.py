@@ -25,6 +25,10 @@ def _has(results, *names) -> bool:
     return all(n in results.dtype.names for n in names)
 
 
+def _vector(base: str, size: int) -> list[str]:
+    return [f"{base}[{i}]" for i in range(1, size + 1)]
+
+
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -34,7 +38,7 @@ def _save(fig, path: Path) -> Path:
 
 def path_plot(results, out_dir: Path) -> list[Path]:
     """Commanded vs tracked platform path (paper fig. 5-6): x-y plane and z over time."""
-    if not _has(results, "plant.pose[1]", "controller.pose_cmd[1]"):
+    if not _has(results, *_vector("plant.pose", 3), *_vector("controller.pose_cmd", 3)):
         return []
     plt = _pyplot()
     fig, (ax_xy, ax_z) = plt.subplots(1, 2, figsize=(10, 4.5))
@@ -52,7 +56,7 @@ def path_plot(results, out_dir: Path) -> list[Path]:
 
 def torque_plot(results, out_dir: Path) -> list[Path]:
     """Expected (controller) vs actual (plant) joint torques per leg (paper fig. 7)."""
-    if not _has(results, "controller.tau_expected[1]", "plant.joint_torque[1]"):
+    if not _has(results, *_vector("controller.tau_expected", 6), *_vector("plant.joint_torque", 6)):
         return []
     plt = _pyplot()
     fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
@@ -71,7 +75,7 @@ def torque_plot(results, out_dir: Path) -> list[Path]:
 
 def wrench_plot(results, out_dir: Path) -> list[Path]:
     """Estimated vs true platform wrench (paper fig. 8), forces and moments."""
-    if not _has(results, "controller.wrench_est[1]", "plant.true_wrench[1]"):
+    if not _has(results, *_vector("controller.wrench_est", 6), *_vector("plant.true_wrench", 6)):
         return []
     plt = _pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(11, 6), sharex=True)
@@ -86,7 +90,7 @@ def wrench_plot(results, out_dir: Path) -> list[Path]:
 
 def stages_plot(results, out_dir: Path) -> list[Path]:
     """The stages of a compliant motion (paper fig. 9): mode, force, displacement."""
-    if not _has(results, "controller.mode", "plant.pose[1]"):
+    if not _has(results, "controller.mode", *_vector("plant.pose", 3)):
         return []
     plt = _pyplot()
     fig, (ax_mode, ax_force, ax_pos) = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
@@ -112,8 +116,7 @@ def contact_plot(results, out_dir: Path, point_P_m=(0.0, 0.0, 0.0)) -> list[Path
     direction (paper fig. 10), in the base frame's x-y plane."""
     from cosim.master.figures import platform_point
 
-    if not _has(results, "plant.pose[6]", "plant.ext_force[1]", "plant.ext_force[2]",
-                "plant.ext_force[3]"):
+    if not _has(results, *_vector("plant.pose", 6), *_vector("plant.ext_force", 3)):
         return []
     plt = _pyplot()
     contact = platform_point(results, point_P_m)
@@ -162,15 +165,25 @@ PLOTS_BY_KIND = {
 }
 
 
-def make_plots(figures: Mapping[str, object], results: np.ndarray, out_dir: Path) -> list[Path]:
-    """All plots for the scenario's figures kind, plus the all-signals plot."""
+def make_plots(figures: Mapping[str, object], results: np.ndarray, out_dir: Path,
+               problems: list[str] | None = None) -> list[Path]:
+    """All plots for the scenario's figures kind, plus the all-signals plot.
+
+    A plot that cannot be drawn from these results is left out and said in `problems` (the
+    run and its other outputs stand).
+    """
     out_dir = Path(out_dir)
-    written = signals_plot(results, out_dir)
     kinds = [str(figures.get("kind")), *figures.get("also", [])]
-    plots = [p for k in kinds for p in PLOTS_BY_KIND.get(k, ())]
+    plots = [signals_plot, *(p for k in kinds for p in PLOTS_BY_KIND.get(k, ()))]
+    written: list[Path] = []
     for plot in dict.fromkeys(plots):
-        if plot is contact_plot:
-            written += plot(results, out_dir, figures.get("point_P_m", (0.0, 0.0, 0.0)))
-        else:
-            written += plot(results, out_dir)
+        try:
+            if plot is contact_plot:
+                written += plot(results, out_dir, figures.get("point_P_m", (0.0, 0.0, 0.0)))
+            else:
+                written += plot(results, out_dir)
+        except Exception as error:  # noqa: BLE001 - a plot is a view; the results stand
+            _pyplot().close("all")
+            if problems is not None:
+                problems.append(f"{plot.__name__}: not drawn ({type(error).__name__}: {error})")
     return written

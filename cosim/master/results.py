@@ -54,27 +54,61 @@ def read_results(path: str | Path) -> np.ndarray:
     Raises
     ------
     ScenarioError
-        Missing file, unknown suffix, or no ``time`` column.
+        Missing file, unknown suffix, a file that is empty, truncated, not numeric or not a
+        structured array, or one without a ``time`` column; the message names the file
+        (and the line of a bad CSV row).
     """
     path = Path(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: no such result file")
     if path.suffix == ".npy":
-        data = np.load(path, allow_pickle=False)
+        try:
+            data = np.load(path, allow_pickle=False)
+        except (ValueError, OSError, EOFError) as error:
+            raise ScenarioError(f"{path}: not a readable .npy result ({error})") from None
     elif path.suffix == ".csv":
-        with path.open() as handle:
-            names = next(csv.reader(handle))
-        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-        if table.shape[1] != len(names):
-            raise ScenarioError(f"{path}: {len(names)} header names but {table.shape[1]} columns")
-        data = np.zeros(len(table), dtype=[(n, np.float64) for n in names])
-        for i, name in enumerate(names):
-            data[name] = table[:, i]
+        data = _read_csv(path)
     else:
         raise ScenarioError(f"{path}: results are .csv or .npy, not {path.suffix!r}")
     if data.dtype.names is None or "time" not in data.dtype.names:
         raise ScenarioError(f"{path}: no 'time' column")
+    if len(data) == 0:
+        raise ScenarioError(f"{path}: no rows")
     return data
+
+
+def _read_csv(path: Path) -> np.ndarray:
+    try:
+        with path.open(newline="") as handle:
+            rows = list(csv.reader(handle))
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise ScenarioError(f"{path}: not a readable CSV result ({error})") from None
+    if not rows:
+        raise ScenarioError(f"{path}: empty (expected a header row of signal names)")
+    names, table = rows[0], []
+    if len(set(names)) != len(names) or not all(names):
+        raise ScenarioError(f"{path}: the header row has empty or repeated signal names")
+    for line, row in enumerate(rows[1:], 2):
+        if len(row) != len(names):
+            raise ScenarioError(f"{path}: line {line} has {len(row)} values, the header "
+                                f"{len(names)} names (truncated?)")
+        try:
+            table.append([float(v) for v in row])
+        except ValueError:
+            bad = next(v for v in row if not _is_number(v))
+            raise ScenarioError(f"{path}: line {line}: {bad!r} is not a number") from None
+    data = np.zeros(len(table), dtype=[(n, np.float64) for n in names])
+    for i, name in enumerate(names):
+        data[name] = [row[i] for row in table]
+    return data
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 @dataclass(frozen=True)

@@ -6,24 +6,29 @@ layout: ``summary.json``, ``results.csv``, ``results.npy``, ``*.png`` plots, ``s
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
+import signal
 import sys
+import threading
 import tempfile
 import time as wallclock
 from fractions import Fraction
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Mapping, Protocol, Sequence
 
 from cosim.master.contracts import CONTRACTS, check_contract
-from cosim.master.errors import ContractError, ScenarioError, SimulationError
-from cosim.master.execution import Execution, FixedStepAlgorithm, RunReport, split_name
+from cosim.master.errors import (ContractError, CosimError, InitializationError, ScenarioError,
+                          SimulationError)
+from cosim.master.execution import Execution, FixedStepAlgorithm, RunReport, StopRequest, split_name
+from cosim.master.figures import check
 from cosim.master.results import write_csv, write_npy
 from cosim.master.run_report import write_run_report
 from cosim.master.scenario import Scenario, apply_overrides, load_scenario
 from cosim.master.signals import make_signal
-from cosim.master.slave import FmuSlave
+from cosim.master.slave import FmuSlave, VariableInfo
 from cosim.master.ssd import SystemStructure, read_ssd
 from cosim.master.verdict import HEALTH_SIGNALS, health_checks, verdict
 
@@ -44,7 +49,8 @@ def component_sources(scenario: Scenario, system: SystemStructure) -> dict[str, 
     """FMU path per component: the scenario's swap, or the `.ssd` source."""
     unknown = sorted(set(scenario.components) - set(system.components))
     if unknown:
-        raise ScenarioError(f"{scenario.path}: components.{unknown[0]}: no such component in "
+        raise ScenarioError(f"{scenario.path}: components.{unknown[0]} (or --swap "
+                            f"{unknown[0]}=...): no such component in "
                             f"{system.path} (components: {', '.join(system.components)})")
     sources = {}
     for name, spec in system.components.items():
@@ -64,8 +70,31 @@ def component_steps(scenario: Scenario, system: SystemStructure) -> dict[str, fl
         if step is None:
             raise ScenarioError(f"{scenario.path}: components.{name}.step_s: missing, and "
                                 f"{system.path} gives no rss6:Step for {name}")
+        if not _on_grid(float(step)):
+            raise ScenarioError(f"{scenario.path}: components.{name}.step_s = {step}: must "
+                                f"be a whole number of nanoseconds ({_GRID_S} s or more)")
         steps[name] = float(step)
     return steps
+
+
+_GRID_S = 1e-9   # steps and stop times are exact on a nanosecond grid (`base_step`)
+
+
+def _on_grid(time_s: float) -> bool:
+    return time_s >= _GRID_S and abs(time_s / _GRID_S - round(time_s / _GRID_S)) < 1e-6
+
+
+def check_stop_time(scenario: Scenario, steps_s: Mapping[str, float]) -> None:
+    """The stop time is at least one step of every component (a component that never
+    steps would run nothing) and a whole number of base steps."""
+    for name, step in steps_s.items():
+        if scenario.stop_time_s < step - 1e-12:
+            raise ScenarioError(f"{scenario.path}: stop_time_s = {scenario.stop_time_s:g} s "
+                                f"is shorter than one step of {name} ({step:g} s)")
+    base_s, _ = base_step(steps_s)
+    if abs(round(scenario.stop_time_s / base_s) * base_s - scenario.stop_time_s) > 1e-9:
+        raise ScenarioError(f"{scenario.path}: stop_time_s = {scenario.stop_time_s:g} s is "
+                            f"not a multiple of the base step {base_s:g} s")
 
 
 def contract_problems(slaves: Mapping[str, FmuSlave], system: SystemStructure) -> list[str]:
@@ -88,16 +117,90 @@ def contract_problems(slaves: Mapping[str, FmuSlave], system: SystemStructure) -
     return sorted(set(problems), key=problems.index)
 
 
-def _parameters(scenario: Scenario, system: SystemStructure, slaves) -> dict[str, dict]:
-    parameters = {name: dict(spec.parameters) for name, spec in system.components.items()}
-    for key, value in scenario.parameters.items():
+_TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
+
+
+def parameter_value(info, value):
+    """`value` (from the scenario file, or a ``--set`` string) as the Python value of the
+    FMI variable `info`'s type.
+
+    Raises
+    ------
+    ValueError
+        Saying what the type expects (a finite number, a whole number, true or false).
+    """
+    text = value.strip() if isinstance(value, str) else None
+    if info.type == "String":
+        return json.dumps(value) if isinstance(value, (dict, list)) else str(value)
+    if info.type == "Boolean":
+        if isinstance(value, bool):
+            return value
+        if text is not None and text.lower() in _TRUE + _FALSE:
+            return text.lower() in _TRUE
+        raise ValueError(f"must be true or false, got {value!r}")
+    number = value
+    if text is not None:
+        try:
+            number = int(text) if info.type == "Integer" else float(text)
+        except ValueError:
+            number = None
+    if isinstance(number, bool) or not isinstance(number, (int, float)):
+        raise ValueError(f"must be {'a whole' if info.type == 'Integer' else 'a finite'} "
+                         f"number, got {value!r}")
+    if not math.isfinite(number):
+        raise ValueError(f"must be a finite number, got {value!r}")
+    if info.type == "Integer":
+        if float(number) != int(number):
+            raise ValueError(f"must be a whole number, got {value!r}")
+        return int(number)
+    return float(number)
+
+
+class RunSetup(Protocol):
+    """What the host knows of the components' parameters that the master does not (the
+    robot the plant and the controller take, `cosim.robots.RobotSetup`)."""
+
+    def start_values(self, given: Mapping[str, object],
+                     variables: Mapping[str, Mapping[str, VariableInfo]]) -> dict[str, object]:
+        """The start values ``component.variable -> value`` from those `given` (the
+        `.ssd`'s, the scenario's and ``--set``'s), with the host's added."""
+
+    def check(self, parameters: Mapping[str, Mapping[str, object]]) -> None:
+        """Refuse (`ScenarioError`) start values, typed per component, that a component
+        would refuse when initialised."""
+
+
+def _parameters(scenario: Scenario, system: SystemStructure, slaves,
+                setup: RunSetup | None = None) -> dict[str, dict]:
+    """Start values per component: the `.ssd`'s, then the scenario's and ``--set``'s (and
+    the `setup`'s), each checked against its variable (it exists, is settable, has a value
+    of its type), then by the `setup`."""
+    parameters: dict[str, dict] = {name: {} for name in system.components}
+    given = {f"{name}.{variable}": value for name, spec in system.components.items()
+             for variable, value in spec.parameters.items()}
+    given.update(scenario.parameters)
+    if setup is not None:
+        given = setup.start_values(given, {name: slave.variables()
+                                           for name, slave in slaves.items()})
+    for key, value in given.items():
         component, variable = split_name(key)
         if component not in slaves:
-            raise ScenarioError(f"{scenario.path}: parameters.{key}: no component {component!r}")
-        if variable not in slaves[component].variables():
+            raise ScenarioError(f"parameter {key}: no component {component!r} (components: "
+                                f"{', '.join(slaves)})")
+        info = slaves[component].variables().get(variable)
+        if info is None:
             raise ScenarioError(f"parameter {key}: {component} "
                                 f"({slaves[component].fmu_path.name}) has no variable {variable!r}")
-        parameters[component][variable] = json.dumps(value) if isinstance(value, (dict, list)) else value
+        where = f"parameter {key} = {value!r}"
+        if info.causality not in ("parameter", "input"):
+            raise ScenarioError(f"{where}: {variable} is an {info.causality} of {component}, "
+                                "not a parameter")
+        try:
+            parameters[component][variable] = parameter_value(info, value)
+        except ValueError as error:
+            raise ScenarioError(f"{where}: {error}") from None
+    if setup is not None:
+        setup.check(parameters)
     return parameters
 
 
@@ -129,19 +232,17 @@ def recorded_signals(scenario: Scenario, slaves: Mapping[str, FmuSlave]) -> list
 
 
 def build_execution(scenario: Scenario, system: SystemStructure,
-                    slaves: Mapping[str, FmuSlave], outside_steps_s: Mapping[str, float] = {}
-                    ) -> tuple[Execution, int, FixedStepAlgorithm]:
+                    slaves: Mapping[str, FmuSlave], outside_steps_s: Mapping[str, float] = {},
+                    setup: RunSetup | None = None) -> tuple[Execution, int, FixedStepAlgorithm]:
     """Wire `slaves` per `system` and `scenario` into an execution; return it, the stop tick
     and the algorithm. `outside_steps_s`: steps of components outside the master (the plant
     behind ``--hardware``) that the base step divides too, so the record keeps its times."""
     steps = {**component_steps(scenario, system), **outside_steps_s}
+    check_stop_time(scenario, steps)
     base_s, multiples = base_step(steps)
     stop_tick = round(scenario.stop_time_s / base_s)
-    if abs(stop_tick * base_s - scenario.stop_time_s) > 1e-9:
-        raise ScenarioError(f"{scenario.path}: stop_time_s {scenario.stop_time_s} is not a "
-                            f"multiple of the base step {base_s}")
     execution = Execution(base_s)
-    parameters = _parameters(scenario, system, slaves)
+    parameters = _parameters(scenario, system, slaves, setup)
     for name, slave in slaves.items():
         execution.add_slave(slave, multiples[name], parameters[name])
     for connection in system.connections:
@@ -261,11 +362,122 @@ def _shortened(scenario: Scenario) -> bool:
     return declared is not None and scenario.stop_time_s < declared - 1e-12
 
 
+class OutputFolder:
+    """A run's output folder: created (with the parents it needs) and checked writable
+    before anything runs; `discard` removes what was created for it when the run stops
+    before its first step.
+
+    Raises
+    ------
+    ScenarioError
+        The path is a file, lies under a file, or cannot be created or written.
+    """
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        missing = [p for p in (self.path, *self.path.parents) if not p.exists()]
+        self._created = missing[-1] if missing else None
+        if self.path.exists() and not self.path.is_dir():
+            raise ScenarioError(f"--out {self.path}: is a file, not a folder")
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            probe = tempfile.NamedTemporaryFile(dir=self.path, prefix=".rss6-write-check-")
+            probe.close()
+        except OSError as error:
+            self.discard()
+            raise ScenarioError(f"--out {self.path}: cannot be written "
+                                f"({error.strerror or error})") from None
+
+    def discard(self) -> None:
+        """Remove the folders created for this run, if nothing was written into them."""
+        if self._created is None:
+            return
+        for folder in sorted((p for p in [self.path, *self.path.parents]
+                              if p == self._created or self._created in p.parents),
+                             key=lambda p: len(p.parts), reverse=True):
+            try:
+                folder.rmdir()
+            except OSError:
+                return
+
+
+def open_slave(name: str, fmu_path: Path) -> FmuSlave:
+    """The component `name` from `fmu_path`, its zip and model description checked.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the component and the file: not a zip (truncated, corrupt), no
+        modelDescription.xml, XML that does not parse, no co-simulation, no binary for
+        this platform.
+    """
+    import zipfile
+
+    where = f"component {name}: {fmu_path}"
+    try:
+        with zipfile.ZipFile(fmu_path) as archive:
+            names = set(archive.namelist())
+            broken = archive.testzip()
+    except (zipfile.BadZipFile, OSError, EOFError) as error:
+        raise ScenarioError(f"{where}: not a readable FMU zip ({error})") from None
+    if broken is not None:
+        raise ScenarioError(f"{where}: {broken} in the zip is corrupt")
+    if "modelDescription.xml" not in names:
+        raise ScenarioError(f"{where}: no modelDescription.xml in the FMU")
+    try:
+        slave = FmuSlave(name, fmu_path)
+    except Exception as error:  # noqa: BLE001 - fmpy raises many kinds on a bad description
+        raise ScenarioError(f"{where}: modelDescription.xml unusable "
+                            f"({type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''})"
+                            ) from None
+    from fmpy import platform, sharedLibraryExtension
+
+    identifier = slave.model_description.coSimulation.modelIdentifier
+    binary = f"binaries/{platform}/{identifier}{sharedLibraryExtension}"
+    if binary not in names:
+        raise ScenarioError(f"{where}: no {binary} in the FMU (the model description names "
+                            f"{identifier!r})")
+    return slave
+
+
+def check_bus_cycle(scenario: Scenario, system: SystemStructure,
+                    slaves: Mapping[str, FmuSlave], setup: RunSetup | None = None) -> None:
+    """Refuse a simulated bus whose cycle is longer than its control period: every cycle
+    would overrun and the controller would act on readings several periods old. The cycle
+    is measured on the run's bus FMU with the run's bus parameters (one step), not
+    estimated. Serial mode is not checked (its cycle is wall time)."""
+    bus = slaves.get("bus")
+    if bus is None or not {"cycle_time", "control_period"} <= set(bus.variables()):
+        return
+    parameters = _parameters(scenario, system, slaves, setup)["bus"]
+    if bool(parameters.get("serial_mode", False)):
+        return
+    from cosim.master.bus_fmu import BusDriver
+
+    log: list = []
+    try:
+        with BusDriver(parameters, fmu=bus.fmu_path, log=log) as driver:
+            period_s = float(driver.get("control_period"))
+            driver.step(period_s)
+            cycle_s = float(driver.get("cycle_time"))
+    except Exception as error:  # noqa: BLE001 - the bus refusing its parameters
+        lines = "; ".join(message for _, message in log) or f"{type(error).__name__}: {error}"
+        raise InitializationError("bus", lines) from None
+    if cycle_s > period_s:
+        settings = ", ".join(f"{k} = {parameters[k]}" for k in ("baud_rate", "read_mode",
+                                                               "return_delay")
+                             if k in parameters)
+        raise ScenarioError(f"bus: a cycle takes {1e3 * cycle_s:.3g} ms"
+                            f"{' (' + settings + ')' if settings else ''}, longer than its "
+                            f"control_period {1e3 * period_s:.3g} ms: every cycle would "
+                            "overrun (a faster baud_rate, bulk reads or a longer period)")
+
+
 def run_scenario(scenario: str | Path, out_dir: Path | None = None,
                  sets: Mapping[str, str] | None = None, swaps: Mapping[str, Path] | None = None,
                  progress: bool | Callable[[int, int], None] = False,
                  hardware: str | None = None, record: Sequence[str] = (),
-                 record_interval_s: float | None = None) -> dict:
+                 record_interval_s: float | None = None, setup: RunSetup | None = None) -> dict:
     """Run the scenario file `scenario` and return its summary.
 
     Parameters
@@ -279,11 +491,17 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
         it (`cosim.master.hardware`: a lock-step virtual robot started on it if nothing is there)
     record : signals recorded besides the scenario's own (e.g. for comparing two plants)
     record_interval_s : the recording interval instead of the scenario's
+    setup : start values and checks the host adds (`RunSetup`; `rss6 run` gives the run's
+        robots, `cosim.robots.RobotSetup`)
 
     Raises
     ------
     ScenarioError
-        Malformed scenario or system, unknown names, missing FMU.
+        Malformed scenario or system, unknown names, a parameter of the wrong type or out of
+        its range, a missing or unreadable FMU, an output folder that cannot be written,
+        a bus that cannot keep its control period; nothing was stepped.
+    InitializationError
+        A component refused its parameters when initialised; nothing was stepped.
     ContractError
         A component fails its role's contract (all problems listed); nothing was stepped.
     SimulationError
@@ -303,26 +521,49 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
         system = wire.wire_system(system)
         loaded = wire.wire_scenario(full, hardware, lockstep)
     sources = component_sources(loaded, system)
-    slaves = {name: FmuSlave(name, path) for name, path in sources.items()}
-    problems = contract_problems(slaves, system)
-    if problems:
-        raise ContractError(f"scenario {loaded.name}: components refused before the first step",
-                            problems)
     outside = {} if hardware is None else {"plant": component_steps(full, full_system)["plant"]}
-    execution, stop_tick, algorithm = build_execution(loaded, system, slaves, outside)
-    out = Path(out_dir) if out_dir is not None else None
-    ran = provenance(loaded, slaves, sets, swaps)
+    check_stop_time(loaded, {**component_steps(loaded, system), **outside})
+    out = OutputFolder(Path(out_dir)) if out_dir is not None else None
     end = None
-    if hardware is not None:
-        end = (wire.start_virtual_robot(full, hardware, out or Path(tempfile.mkdtemp(
-            prefix="rss6-wire-")), sets) if lockstep else wire.ServoEnd(hardware))
     try:
-        report = execution.run(stop_tick, algorithm, realtime=loaded.realtime,
-                               progress=(progress if callable(progress)
-                                         else progress_bar() if progress else None))
+        slaves = {name: open_slave(name, path) for name, path in sources.items()}
+        problems = contract_problems(slaves, system)
+        if problems:
+            refused = ", ".join(dict.fromkeys(p.split(":")[0] for p in problems))
+            raise ContractError(f"scenario {loaded.name}: {refused} refused before the first "
+                                f"step ({len(problems)} problems, each below)", problems)
+        execution, stop_tick, algorithm = build_execution(loaded, system, slaves, outside, setup)
+        check_bus_cycle(loaded, system, slaves, setup)
+        ran = provenance(loaded, slaves, sets, swaps)
+        with stop_on_signals() as stop:
+            if hardware is not None:
+                end = (wire.start_virtual_robot(full, hardware, out.path if out else Path(
+                    tempfile.mkdtemp(prefix="rss6-wire-")), sets) if lockstep
+                    else wire.ServoEnd(hardware))
+            try:
+                report = execution.run(stop_tick, algorithm, realtime=loaded.realtime,
+                                       progress=(progress if callable(progress)
+                                                 else progress_bar() if progress else None),
+                                       stop=stop)
+            finally:
+                servo_end_report = wire.stop_servo_end(end) if end is not None else None
+            extra_checks = []
+            if end is not None:
+                plant = FmuSlave("plant", component_sources(full, full_system)["plant"])
+                report.results = wire.merge_truth(
+                    report.results, end, recorded_signals(full, {**slaves, "plant": plant}))
+                extra_checks = wire.checks(end, servo_end_report)
+            summary = summarize(full, report, component_steps(loaded, system), extra_checks)
+            if end is not None:
+                summary["hardware"] = wire.describe(end, servo_end_report)
+            summary.update(ran)
+            return _finish(full, summary, report, out, stop, sets, swaps)
+    except InitializationError:
+        if out is not None:
+            out.discard()
+        raise
     except SimulationError as error:
-        target = out if out is not None else Path(tempfile.mkdtemp(prefix="rss6-failed-"))
-        target.mkdir(parents=True, exist_ok=True)
+        target = out.path if out is not None else Path(tempfile.mkdtemp(prefix="rss6-failed-"))
         path = _write_results(error.results, target)
         failed = error.with_results_path(path)
         (target / "summary.json").write_text(json.dumps(
@@ -332,24 +573,72 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
         write_scenario_as_run(full, sets, swaps, target)
         write_run_report(target)
         raise failed from error
-    finally:
-        servo_end_report = wire.stop_servo_end(end) if end is not None else None
-    extra_checks = []
-    if end is not None:
-        plant = FmuSlave("plant", component_sources(full, full_system)["plant"])
-        report.results = wire.merge_truth(report.results, end,
-                                          recorded_signals(full, {**slaves, "plant": plant}))
-        extra_checks = wire.checks(end, servo_end_report)
-    summary = summarize(full, report, component_steps(loaded, system), extra_checks)
-    if end is not None:
-        summary["hardware"] = wire.describe(end, servo_end_report)
-    summary.update(ran)
+    except CosimError:
+        if out is not None:
+            out.discard()
+        raise
+
+
+def _finish(scenario: Scenario, summary: dict, report: RunReport, out: OutputFolder | None,
+            stop: StopRequest, sets: Mapping[str, str] | None,
+            swaps: Mapping[str, Path] | None) -> dict:
+    """Write a run's results, plots, `summary` and report (an interrupted run's too: what it
+    computed); a stop requested while this writes marks the summary interrupted at the run's
+    end."""
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        _write_results(report.results, out)
+        _write_results(report.results, out.path)
         from cosim.master.plots import make_plots
-        summary["plots"] = [str(p) for p in make_plots(full.figures, report.results, out)]
-        (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
-        write_scenario_as_run(full, sets, swaps, out)
-        summary["report"] = str(write_run_report(out))
+        problems: list[str] = []
+        summary["plots"] = [str(p) for p in make_plots(scenario.figures, report.results,
+                                                      out.path, problems)]
+        if problems:
+            summary.setdefault("warnings", []).extend(problems)
+    marked = _mark_interrupted(summary, report, stop)
+    if out is not None:
+        while True:
+            (out.path / "summary.json").write_text(json.dumps(summary, indent=2, default=float)
+                                                   + "\n")
+            if marked or not stop.requested:
+                break
+            marked = _mark_interrupted(summary, report, stop)
+        write_scenario_as_run(scenario, sets, swaps, out.path)
+        summary["report"] = str(write_run_report(out.path))
     return summary
+
+
+def _mark_interrupted(summary: dict, report: RunReport, stop: StopRequest) -> bool:
+    """Add ``interrupted_at_s`` and a failed ``completed`` check when a stop was requested."""
+    if not stop.requested:
+        return False
+    at_s = report.interrupted_at_s if report.interrupted_at_s is not None else summary["stop_time_s"]
+    summary["interrupted_at_s"] = at_s
+    summary["interrupted_by"] = stop.reason
+    summary["checks"].append(check("completed", at_s, summary["stop_time_s"], "s", False,
+                                   f"stopped by {stop.reason} at t = {at_s:.6g} s",
+                                   kind="health"))
+    summary["failed_checks"].append("completed")
+    summary["passed"] = False
+    return True
+
+
+@contextlib.contextmanager
+def stop_on_signals(signals=(signal.SIGINT, signal.SIGTERM)):
+    """Within: SIGINT and SIGTERM request a stop at the current step (`StopRequest`) instead
+    of raising wherever the main thread is (an FMU's Python, a write of the results).
+    Off the main thread (a Dask worker's) no handler can be set: nothing changes."""
+    stop = StopRequest()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+    previous = {number: signal.getsignal(number) for number in signals}
+
+    def request(number, frame):
+        stop.request(signal.Signals(number).name)
+
+    for number in signals:
+        signal.signal(number, request)
+    try:
+        yield stop
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)

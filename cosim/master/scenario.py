@@ -34,12 +34,13 @@ Keys (every path relative to the scenario file; times in s)::
     bus_fault_windows_s = [[1.0, 1.5]]    # bus_ok may be false here (default: nowhere)
     max_bus_errors = 0                    # bus error_count over the run (default 0)
 
-`apply_overrides` applies ``--set`` (``component.parameter=value``, or ``scenario.stop_time_s``
-and the other top-level keys) and ``--swap`` (``role=path.fmu``).
+`apply_overrides` applies ``--set`` (``component.parameter=value``, or ``scenario.KEY=value``
+for any key above, checked as the file is) and ``--swap`` (``role=path.fmu``).
 """
 from __future__ import annotations
 
 import copy
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,6 +49,7 @@ from typing import Mapping
 from cosim.master.contracts import MODE_NAMES
 from cosim.master.errors import ScenarioError
 from cosim.master.execution import ALGORITHMS
+from cosim.master.figures import figures_problem
 from cosim.master.signals import make_signal
 
 _TOP_KEYS = {"description", "system", "stop_time_s", "algorithm", "order", "realtime",
@@ -97,6 +99,7 @@ class Scenario:
     compare: dict = field(default_factory=dict)
     expect: Expectations = field(default_factory=Expectations)
     declared_stop_time_s: float | None = None  # the file's stop time (before --set)
+    data: dict = field(default_factory=dict, repr=False)  # the parsed file, for --set
 
 
 def _fail(path: Path, key: str, message: str) -> ScenarioError:
@@ -122,8 +125,11 @@ def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
-    except OSError as error:
-        raise ScenarioError(f"{path}: cannot read the scenario ({error})") from error
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such scenario file (`rss6 scenarios` lists the "
+                            "committed ones)") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ScenarioError(f"{path}: cannot read the scenario ({error})") from None
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{path}: TOML syntax error: {error}") from error
     return scenario_from_dict(data, path)
@@ -139,9 +145,7 @@ def scenario_from_dict(data: Mapping, path: Path) -> Scenario:
             raise _fail(path, key, "missing")
     description = _expect(path, "description", data["description"], str, "a string")
     system = path.parent / _expect(path, "system", data["system"], str, "a path string")
-    stop = float(_expect(path, "stop_time_s", data["stop_time_s"], (int, float), "a number"))
-    if not stop > 0.0:
-        raise _fail(path, "stop_time_s", f"must be positive, got {stop}")
+    stop = _positive(path, "stop_time_s", data["stop_time_s"])
     algorithm = data.get("algorithm", "gauss-seidel")
     if algorithm not in ALGORITHMS:
         raise _fail(path, "algorithm", f"must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
@@ -163,10 +167,7 @@ def scenario_from_dict(data: Mapping, path: Path) -> Scenario:
             entry["source"] = path.parent / _expect(path, f"{key}.source", table["source"], str,
                                                     "a path string")
         if "step_s" in table:
-            step = float(_expect(path, f"{key}.step_s", table["step_s"], (int, float), "a number"))
-            if not step > 0.0:
-                raise _fail(path, f"{key}.step_s", f"must be positive, got {step}")
-            entry["step_s"] = step
+            entry["step_s"] = _positive(path, f"{key}.step_s", table["step_s"])
         components[name] = entry
 
     parameters = dict(_expect(path, "parameters", data.get("parameters", {}), dict, "a table"))
@@ -194,19 +195,34 @@ def scenario_from_dict(data: Mapping, path: Path) -> Scenario:
     recorded = record.get("signals", [])
     if not (isinstance(recorded, list) and all(isinstance(r, str) and "." in r for r in recorded)):
         raise _fail(path, "record.signals", "must be a list of component.variable names")
+    repeated = sorted({r for r in recorded if recorded.count(r) > 1})
+    if repeated:
+        raise _fail(path, "record.signals", f"{repeated[0]} is listed more than once")
     interval = record.get("interval_s")
     if interval is not None:
-        interval = float(_expect(path, "record.interval_s", interval, (int, float), "a number"))
+        interval = _positive(path, "record.interval_s", interval)
 
     compare = _expect(path, "compare", data.get("compare", {}), dict, "a table")
     bad = sorted(set(compare) - _COMPARE_KEYS)
     if bad:
         raise _fail(path, f"compare.{bad[0]}", f"unknown key (known: {', '.join(sorted(_COMPARE_KEYS))})")
     figures = _expect(path, "figures", data.get("figures", {}), dict, "a table")
+    problem = figures_problem(figures)
+    if problem:
+        raise _fail(path, f"figures.{problem[0]}", problem[1])
 
     return Scenario(path.stem, path, description, system, stop, algorithm, order, realtime,
                     components, parameters, signals, interval, list(recorded), dict(figures),
-                    dict(compare), _expectations(path, data.get("expect", {})), stop)
+                    dict(compare), _expectations(path, data.get("expect", {})), stop,
+                    copy.deepcopy(dict(data)))
+
+
+def _positive(path: Path, key: str, value) -> float:
+    """`value` as a positive finite number of seconds."""
+    number = float(_expect(path, key, value, (int, float), "a number"))
+    if not (number > 0.0 and math.isfinite(number)):
+        raise _fail(path, key, f"must be a positive finite number, got {value!r}")
+    return number
 
 
 def _expectations(path: Path, table) -> Expectations:
@@ -239,33 +255,56 @@ def _expectations(path: Path, table) -> Expectations:
     return expect
 
 
+def _set_value(text: str):
+    """A ``--set`` value as the scenario file would give it: a TOML value (``2.5``,
+    ``true``, ``nan``, ``[[1.0, 1.5]]``), else the text as a string."""
+    try:
+        return tomllib.loads(f"value = {text}")["value"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
 def apply_overrides(scenario: Scenario, sets: Mapping[str, str] | None = None,
                     swaps: Mapping[str, Path] | None = None) -> Scenario:
     """A copy of `scenario` with ``--set`` values and ``--swap`` FMUs applied.
 
-    `sets` keys are ``component.parameter`` (values kept as strings; the slave converts them
-    by the variable's type) or ``scenario.<top-level key>`` (``scenario.stop_time_s``,
-    ``scenario.algorithm``, ``scenario.realtime``).
+    `sets` keys are ``component.parameter`` (values kept as strings; the runner checks and
+    converts them by the variable's type) or ``scenario.<key>``: any key of the scenario
+    file, dotted into its tables (``scenario.stop_time_s``, ``scenario.realtime``,
+    ``scenario.components.plant.step_s``, ``scenario.expect.max_bus_errors``), its value
+    read as TOML and checked as the file is.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the ``--set NAME=VALUE`` or ``--swap ROLE=PATH`` and what is expected.
     """
-    result = copy.deepcopy(scenario)
-    where = "--set"
+    data = copy.deepcopy(scenario.data)
+    parameters = {}
     for key, value in (sets or {}).items():
+        where = f"--set {key}={value}"
         component, dot, variable = key.partition(".")
-        if not dot or not variable:
-            raise ScenarioError(f"{where} {key}={value}: name must be component.parameter")
-        if component == "scenario":
-            if variable == "stop_time_s":
-                result.stop_time_s = float(value)
-            elif variable == "algorithm" and value in ALGORITHMS:
-                result.algorithm = value
-            elif variable == "realtime":
-                result.realtime = str(value).lower() in ("1", "true", "yes", "on")
-            else:
-                raise ScenarioError(f"{where} {key}={value}: only scenario.stop_time_s, "
-                                    "scenario.algorithm (gauss-seidel|jacobi) and "
-                                    "scenario.realtime can be set")
-        else:
-            result.parameters[key] = value
+        if not dot or not variable or not component:
+            raise ScenarioError(f"{where}: the name must be component.parameter or "
+                                "scenario.KEY")
+        if component != "scenario":
+            parameters[key] = value
+            continue
+        *tables, leaf = variable.split(".")
+        node = data
+        for table in tables:
+            node = node.setdefault(table, {})
+            if not isinstance(node, dict):
+                raise ScenarioError(f"{where}: {table} is not a table of the scenario")
+        node[leaf] = _set_value(value)
+        try:
+            scenario_from_dict(data, scenario.path)
+        except ScenarioError as error:
+            raise ScenarioError(f"{where}: {str(error).removeprefix(f'{scenario.path}: ')}"
+                                ) from None
+    result = scenario_from_dict(data, scenario.path)
+    result.declared_stop_time_s = scenario.declared_stop_time_s
+    result.parameters.update(parameters)
     for role, fmu in (swaps or {}).items():
         if not Path(fmu).is_file():
             raise ScenarioError(f"--swap {role}={fmu}: no such FMU file")

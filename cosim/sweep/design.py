@@ -117,19 +117,18 @@ def run_sets(study: Study, run: Run, nominal_robot: Mapping[str, Any]) -> dict[s
     -------
     dict
         The study's fixed ``sets``, then ``component.parameter -> str(value)`` for each
-        parameter's targets, with every ``robot.<key>`` target gathered into one
-        ``plant.robot_overrides`` entry: a JSON object of dotted keys to values.
+        parameter's targets; a ``robot.<key>`` target stays ``robot.<key>`` with its value
+        as JSON: the plant's true robot, the controller keeping its nominal model
+        (`cosim.robots`, the mechanism of ``rss6 run --robot``).
     """
     sets = dict(study.sets)
-    overrides: dict[str, Any] = {}
     for parameter in study.parameters:
         value = run.values[parameter.name]
         for target in parameter.targets:
             if target.startswith(ROBOT_PREFIX):
                 key = target[len(ROBOT_PREFIX):]
-                overrides[key] = _scaled(nominal_robot[key], value) if parameter.scale else value
+                sets[target] = json.dumps(_scaled(nominal_robot[key], value)
+                                          if parameter.scale else value)
             else:
                 sets[target] = str(value)
-    if overrides:
-        sets[ROBOT_OVERRIDES_SET] = json.dumps(overrides, sort_keys=True)
     return sets

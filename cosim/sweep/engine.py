@@ -36,10 +36,14 @@ STATUS_FAILED = "failed"
 def run_scenario(scenario: Path, sets: Mapping[str, str], swaps: Mapping[str, Path],
                  out_dir: Path | None = None) -> Mapping[str, Any]:
     """The default run function: one co-simulation by the master, returning its summary
-    (results and plots written to ``out_dir`` if given)."""
+    (results and plots written to ``out_dir`` if given); ``robot.<key>`` sets are the
+    plant's true robot, ``nominal.<key>`` the controller's model (`cosim.robots`)."""
     import cosim
+    from cosim.robots import robot_setup, split_robot_sets
 
-    return cosim.run_scenario(scenario, out_dir=out_dir, sets=sets, swaps=swaps or None)
+    sets, truth, nominal = split_robot_sets(sets)
+    return cosim.run_scenario(scenario, out_dir=out_dir, sets=sets, swaps=swaps or None,
+                              setup=robot_setup(truth_sets=truth, nominal_sets=nominal))
 
 
 class FmuShipment(WorkerPlugin):

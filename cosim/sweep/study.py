@@ -54,6 +54,8 @@ SCENARIO_RUNNERS = (DEFAULT_RUNNER, "cosim.sweep.stability:impedance_stability")
 class StudyError(ValueError):
     """A study file is malformed; the message names the file and the entry."""
 
+    exit_status = 2     # the command line's status for bad input (rss6.cli)
+
 
 @dataclass(frozen=True)
 class Parameter:
@@ -276,6 +278,15 @@ def _parse_parameter(name: str, table: Any, where: str) -> Parameter:
     if scale and not all(t.startswith(ROBOT_PREFIX) for t in targets):
         raise StudyError(f"{where}.scale: only robot.<key> targets have a nominal value to scale")
     spec = _parse_distribution(kinds[0], table[kinds[0]], where)
+    if kinds[0] in ("values", "choice"):
+        sorts = {"boolean" if isinstance(v, bool) else "string" if isinstance(v, str)
+                 else "number" for v in spec}
+        if len(sorts) > 1:
+            raise StudyError(f"{where}.{kinds[0]}: items must be all numbers, all strings or "
+                             f"all booleans, got {', '.join(sorted(sorts))}: {list(spec)!r}")
+        if scale and sorts != {"number"}:
+            raise StudyError(f"{where}.{kinds[0]}: scale = true multiplies the nominal value, "
+                             f"so the items must be numbers, got {list(spec)!r}")
     return Parameter(name=name, targets=targets, kind=kinds[0], spec=spec, scale=scale)
 
 

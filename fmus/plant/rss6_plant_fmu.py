@@ -16,12 +16,10 @@ description.
 """
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from models import mx64
-from models.params import load_robot
+from models.params import load_robot, parse_overrides
 from models.plant import OUTPUT_GROUP_OF, Obstacle, Rss6PlantSim, crank_angles
 from models.plant_variables import STRINGS, VARIABLES
 
@@ -45,37 +43,6 @@ def layout_text() -> str:
     to run against a binary built from another table."""
     return ";".join(f"{base}:{kind}:{first}:{size}:{group}"
                     for base, kind, first, size, group in layout())
-
-
-def parse_overrides(text: str) -> dict:
-    """``'{"a.b": 1}'`` (JSON) or ``'a.b=1; c.d=[1, 2]'`` to a dict of dotted keys.
-
-    Raises
-    ------
-    ValueError
-        The text is neither, naming the offending part.
-    """
-    text = text.strip()
-    if not text:
-        return {}
-    if text.startswith("{"):
-        try:
-            parsed = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise ValueError(f"robot_overrides: not valid JSON: {error}") from None
-        if not isinstance(parsed, dict):
-            raise ValueError("robot_overrides: JSON must be an object of dotted keys")
-        return parsed
-    overrides = {}
-    for item in filter(None, (part.strip() for part in text.split(";"))):
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ValueError(f"robot_overrides: '{item}' is not key=value")
-        try:
-            overrides[key.strip()] = json.loads(value)
-        except json.JSONDecodeError:
-            overrides[key.strip()] = value.strip()
-    return overrides
 
 
 def start_values(robot) -> dict[str, list]:
