@@ -342,12 +342,12 @@ def figures_problem(options: Mapping[str, object]) -> tuple[str, str] | None:
     also = options.pop("also", [])
     if kind is None:
         return ("kind", "missing (the other options belong to a kind)") if options else None
-    if kind not in FIGURES:
+    if not isinstance(kind, str) or kind not in FIGURES:
         return "kind", f"{kind!r} is not a figures kind; kinds: {', '.join(FIGURES)}"
     if not (isinstance(also, list) and all(isinstance(a, str) for a in also)):
         return "also", f"must be a list of kind names, got {also!r}"
     for extra in also:
-        if extra not in FIGURES:
+        if extra not in FIGURES:   # strings, checked above
             return "also", f"{extra!r} is not a figures kind; kinds: {', '.join(FIGURES)}"
     parameters = dict(list(inspect.signature(FIGURES[kind]).parameters.items())[1:])
     for name, value in options.items():

@@ -430,10 +430,11 @@ def open_slave(name: str, fmu_path: Path) -> FmuSlave:
         raise ScenarioError(f"{where}: modelDescription.xml unusable "
                             f"({type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''})"
                             ) from None
-    from fmpy import platform, sharedLibraryExtension
+    from fmpy import platform, platform_tuple, sharedLibraryExtension
 
     identifier = slave.model_description.coSimulation.modelIdentifier
-    binary = f"binaries/{platform}/{identifier}{sharedLibraryExtension}"
+    folder = platform_tuple if slave.model_description.fmiVersion.startswith("3") else platform
+    binary = f"binaries/{folder}/{identifier}{sharedLibraryExtension}"
     if binary not in names:
         raise ScenarioError(f"{where}: no {binary} in the FMU (the model description names "
                             f"{identifier!r})")
@@ -452,17 +453,18 @@ def check_bus_cycle(scenario: Scenario, system: SystemStructure,
     parameters = _parameters(scenario, system, slaves, setup)["bus"]
     if bool(parameters.get("serial_mode", False)):
         return
-    from cosim.master.bus_fmu import BusDriver
-
-    log: list = []
+    probe = FmuSlave("bus-cycle-check", bus.fmu_path)      # the run's bus FMU, FMI 2 or 3
     try:
-        with BusDriver(parameters, fmu=bus.fmu_path, log=log) as driver:
-            period_s = float(driver.get("control_period"))
-            driver.step(period_s)
-            cycle_s = float(driver.get("cycle_time"))
+        probe.setup(0.0, None, parameters)
+        probe.start()
+        period_s = float(probe.get(probe.group(["control_period"]))[0])
+        probe.do_step(0.0, period_s)
+        cycle_s = float(probe.get(probe.group(["cycle_time"]))[0])
     except Exception as error:  # noqa: BLE001 - the bus refusing its parameters
-        lines = "; ".join(message for _, message in log) or f"{type(error).__name__}: {error}"
-        raise InitializationError("bus", lines) from None
+        said = "; ".join(line for line in probe.last_log().splitlines() if line.startswith("["))
+        raise InitializationError("bus", said or f"{type(error).__name__}: {error}") from None
+    finally:
+        probe.end()
     if cycle_s > period_s:
         settings = ", ".join(f"{k} = {parameters[k]}" for k in ("baud_rate", "read_mode",
                                                                "return_delay")
