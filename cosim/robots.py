@@ -119,6 +119,9 @@ class RobotSetup:
                     for variable, value in controller_parameters(robot, table).items():
                         values.setdefault(f"{name}.{variable}", value)   # the scenario's win
         if self.truth is not None:
+            if not plants:
+                raise ScenarioError("--robot / robot.<key>: no component of this system takes "
+                                    f"a robot ({' and '.join(ROBOT_FILE_VARIABLES)})")
             for name in plants:
                 earlier = {v: given[f"{name}.{v}"] for v in ROBOT_FILE_VARIABLES
                            if f"{name}.{v}" in given}
