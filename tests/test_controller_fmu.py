@@ -19,6 +19,7 @@ from models import mx64
 from models.params import load_robot
 from cosim.master.paths import FMU_BUILD_DIR
 from test_monitor import IdealServoPlant
+from cosim.master.scratch import scratch_folder
 
 FMU = FMU_BUILD_DIR / "CascadeController.fmu"
 ROBOT = load_robot()
@@ -212,7 +213,7 @@ def instantiate(messages, start_values=None, initialize=True):
     callbacks.logger = fmi2CallbackLoggerTYPE(log)
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(FMU)),
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(FMU), scratch_folder("rss6-test-")),
                       modelIdentifier=description.coSimulation.modelIdentifier,
                       instanceName="controller")
     slave.instantiate(callbacks=callbacks, loggingOn=True)

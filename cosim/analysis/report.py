@@ -6,6 +6,7 @@ functions of the robot), then I/O at the edge (:func:`plot_*`, :func:`write_repo
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 import json
 import math
 from pathlib import Path
@@ -160,25 +161,47 @@ def impedance_figures(robot: RobotParams, delays: BusDelays) -> dict:
                                       and all(rows["stable"]))}
 
 
+@dataclass(frozen=True)
+class StabilityMap:
+    """A stability map over a grid (rows: y values, columns: x values).
+
+    verdict : 0 unstable, 1 stable, 2 the better class (critically damped; gain margin at
+        its target)
+    margin : how far each cell is from the boundary, larger is safer (NaN: not defined,
+        the loop is unstable)
+    margin_label : what `margin` is, with its unit
+    """
+
+    verdict: np.ndarray
+    margin: np.ndarray
+    margin_label: str
+
+
+def _pole_radius(closed: ct.LTI) -> float:
+    return float(np.max(np.abs(np.atleast_1d(closed.poles()))))
+
+
 def servo_stability_map(robot: RobotParams, load_inertia_kgm2: float,
-                        p_registers: np.ndarray, delays_s: np.ndarray) -> np.ndarray:
+                        p_registers: np.ndarray, delays_s: np.ndarray) -> StabilityMap:
     """Map over (P register, added loop delay): 0 unstable, 1 stable, 2 critically damped."""
     motor, servo = MotorConstants.from_robot(robot), ServoConstants.from_robot(robot)
     verdict = np.zeros((len(delays_s), len(p_registers)), dtype=int)
+    margin = np.zeros(verdict.shape)
     for column, p in enumerate(p_registers):
         gains = with_gain_registers(servo, int(p), robot["servo.i_gain_register"],
                                     robot["servo.d_gain_register"])
         loop = servo_open_loop(motor, gains, load_inertia_kgm2)
         for row, delay_s in enumerate(delays_s):
             closed = ct.feedback(with_delay(loop, delay_s), 1)
+            margin[row, column] = 1.0 - _pole_radius(closed)
             if is_stable(closed):
                 verdict[row, column] = 2 if pole_figures(closed).damping_ratio >= 1.0 else 1
-    return verdict
+    return StabilityMap(verdict, margin, "1 − largest closed-loop |z| (< 0: unstable)")
 
 
 def impedance_stability_map(robot: RobotParams, axis: AxisImpedance, delays: BusDelays,
                             stiffness_factors: np.ndarray,
-                            damping_ratios: np.ndarray) -> np.ndarray:
+                            damping_ratios: np.ndarray) -> StabilityMap:
     """Map over (K, D) of one axis, M fixed: 0 unstable, 1 stable, 2 stable with GM >= target.
 
     K is ``factor · K_axis``; D is set for the given apparent damping ratios
@@ -187,6 +210,7 @@ def impedance_stability_map(robot: RobotParams, axis: AxisImpedance, delays: Bus
     motor, servo = MotorConstants.from_robot(robot), ServoConstants.from_robot(robot)
     period_s = float(robot["bus.control_period_s"])
     verdict = np.zeros((len(damping_ratios), len(stiffness_factors)), dtype=int)
+    margin = np.full(verdict.shape, np.nan)
     for column, factor in enumerate(stiffness_factors):
         stiffer = dataclasses.replace(axis, stiffness=axis.stiffness * factor)
         for row, zeta in enumerate(damping_ratios):
@@ -196,9 +220,10 @@ def impedance_stability_map(robot: RobotParams, axis: AxisImpedance, delays: Bus
                 continue
             loop = estimator_loop(motor, servo, candidate, delays.command_s,
                                   delays.measurement_periods, period_s)
-            good = loop_margins(loop).gain_margin >= IMPEDANCE_GAIN_MARGIN_TARGET
-            verdict[row, column] = 2 if good else 1
-    return verdict
+            gain_margin = loop_margins(loop).gain_margin
+            margin[row, column] = 20.0 * math.log10(gain_margin) if gain_margin > 0 else np.nan
+            verdict[row, column] = 2 if gain_margin >= IMPEDANCE_GAIN_MARGIN_TARGET else 1
+    return StabilityMap(verdict, margin, "gain margin of the estimator loop [dB]")
 
 
 # ------------------------------------------------------------------ plots (I/O)
@@ -255,27 +280,56 @@ def plot_step(comparison: StepComparison, title: str, unit: str, scale: float,
     plt.close(fig)
 
 
-def plot_map(verdicts: list[np.ndarray], x_values: np.ndarray, y_values: np.ndarray,
+def plot_map(maps: list[StabilityMap], x_values: np.ndarray, y_values: np.ndarray,
              titles: list[str], x_label: str, y_label: str, legend: tuple[str, str, str],
              marks: list[tuple[float, float]], path: Path) -> None:
-    """Stability maps (0/1/2 verdicts) side by side, the parameter file's point marked."""
-    columns = min(3, len(verdicts))
-    rows = math.ceil(len(verdicts) / columns)
-    fig, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.6 * rows), squeeze=False)
-    colours = matplotlib.colors.ListedColormap(["#d9534f", "#f0ad4e", "#5cb85c"])
-    for ax, verdict, title, mark in zip(axes.flat, verdicts, titles, marks):
-        ax.pcolormesh(x_values, y_values, verdict, cmap=colours, vmin=0, vmax=2,
-                      shading="nearest")
+    """Stability maps side by side, coloured by their margin (green safe, yellow near the
+    boundary, red beyond it; dark red where the loop is unstable and the margin undefined),
+    the stability boundary drawn solid and the border of the better class (`legend[2]`)
+    dashed; the parameter file's point marked. A panel whose range holds no boundary says
+    so."""
+    columns = min(3, len(maps))
+    rows = math.ceil(len(maps) / columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(max(5.2 * columns, 8.0), 4.0 * rows + 0.4),
+                             squeeze=False)
+    colours = matplotlib.colormaps["RdYlGn"].copy()
+    colours.set_bad("#67001f")
+    for ax, stability, title, mark in zip(axes.flat, maps, titles, marks):
+        margin, verdict = np.ma.masked_invalid(stability.margin), stability.verdict
+        low = float(margin.min()) if margin.count() else -1.0
+        high = float(margin.max()) if margin.count() else 1.0
+        norm = matplotlib.colors.TwoSlopeNorm(vmin=min(low, -1e-3 * max(abs(high), 1e-9)),
+                                              vcenter=0.0, vmax=max(high, 1e-9))
+        mesh = ax.pcolormesh(x_values, y_values, margin, cmap=colours, norm=norm,
+                             shading="nearest")
+        notes = []
+        for level, style, share in ((1, "-", (verdict >= 1).mean()),
+                                    (2, "--", (verdict >= 2).mean())):
+            if 0.0 < share < 1.0:
+                ax.contour(x_values, y_values, (verdict >= level).astype(float), levels=[0.5],
+                           colors="k", linewidths=1.8 if level == 1 else 1.0, linestyles=style)
+            elif share == 1.0:
+                notes.append("stable everywhere" if level == 1 else f"{legend[2]} everywhere")
+            elif level == 1:
+                notes.append("unstable everywhere")
+        if notes:
+            ax.text(0.02, 0.03, "; ".join(notes) + " in this range", transform=ax.transAxes,
+                    fontsize=7, bbox={"facecolor": "white", "alpha": 0.8, "linewidth": 0})
         ax.plot(*mark, "k*", markersize=12)
         ax.set_title(title, fontsize=9)
         ax.set_xlabel(x_label)
         ax.set_ylabel(y_label)
-    for ax in list(axes.flat)[len(verdicts):]:
+        fig.colorbar(mesh, ax=ax).set_label(stability.margin_label, fontsize=8)
+    for ax in list(axes.flat)[len(maps):]:
         ax.axis("off")
-    handles = [matplotlib.patches.Patch(color=c, label=l)
-               for c, l in zip(["#d9534f", "#f0ad4e", "#5cb85c"], legend)]
+    handles = [matplotlib.lines.Line2D([], [], color="k", lw=1.8,
+                                       label=f"{legend[0]} / {legend[1]} boundary"),
+               matplotlib.lines.Line2D([], [], color="k", lw=1.0, ls="--",
+                                       label=f"border of {legend[2]}"),
+               matplotlib.lines.Line2D([], [], color="k", marker="*", ls="", markersize=10,
+                                       label="the parameter file")]
     fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.tight_layout(rect=(0, 0.08 if rows == 1 else 0.05, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

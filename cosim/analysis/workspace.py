@@ -106,8 +106,11 @@ def plot_report(report: WorkspaceReport, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure = plt.figure(figsize=(11, 4.6))
-    axes_3d = figure.add_subplot(1, 2, 1, projection="3d")
+    figure = plt.figure(figsize=(13, 4.8))
+    # 3D view, a gap for its z label, its colour bar, a gap for the bar's label, the
+    # histogram: nothing overlaps
+    grid = figure.add_gridspec(1, 5, width_ratios=(1.0, 0.12, 0.035, 0.3, 0.9), wspace=0.05)
+    axes_3d = figure.add_subplot(grid[0, 0], projection="3d")
     finite = np.isfinite(report.cond_Gu)
     scatter = axes_3d.scatter(*(report.points_B[finite] * 1e3).T, c=report.cond_Gu[finite],
                               cmap="viridis", s=10)
@@ -119,8 +122,8 @@ def plot_report(report: WorkspaceReport, path: Path) -> None:
     axes_3d.set_ylabel("y [mm]")
     axes_3d.set_zlabel("z [mm]")
     axes_3d.set_title("design cylinder, zero orientation")
-    figure.colorbar(scatter, ax=axes_3d, shrink=0.7, label="cond(G_u), scaled")
-    axes_hist = figure.add_subplot(1, 2, 2)
+    figure.colorbar(scatter, cax=figure.add_subplot(grid[0, 2]), label="cond(G_u), scaled")
+    axes_hist = figure.add_subplot(grid[0, 4])
     axes_hist.hist(report.cond_Gu[finite], bins=30, color="tab:blue")
     axes_hist.axvline(report.max_cond_allowed, color="tab:red", linestyle="--",
                       label=f"limit {report.max_cond_allowed:g}")
@@ -129,7 +132,6 @@ def plot_report(report: WorkspaceReport, path: Path) -> None:
     verdict = "reachable" if report.cylinder_reachable else "NOT reachable"
     axes_hist.set_title(f"{verdict}: max cond {report.max_cond_Gu:.2f}, GCI {report.gci:.3f}")
     axes_hist.legend()
-    figure.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=120)
+    figure.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(figure)

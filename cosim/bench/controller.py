@@ -28,6 +28,7 @@ from controller.cascade import CascadeController
 from controller.core import ControllerCore
 from models.params import load_robot
 from cosim.master.paths import FMU_BUILD_DIR
+from cosim.master.scratch import scratch_folder
 
 TARGET_RATIO = 2.0
 
@@ -35,7 +36,7 @@ TARGET_RATIO = 2.0
 def _open(name: str, start_values: dict[str, str | float] | None = None):
     path = FMU_BUILD_DIR / f"{name}.fmu"
     description = read_model_description(str(path))
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(path)),
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(path), scratch_folder("rss6-bench-")),
                       modelIdentifier=description.coSimulation.modelIdentifier,
                       instanceName=name)
     slave.instantiate()

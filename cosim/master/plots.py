@@ -136,23 +136,54 @@ def contact_plot(results, out_dir: Path, point_P_m=(0.0, 0.0, 0.0)) -> list[Path
     return [_save(fig, out_dir / "contact.png")]
 
 
-def signals_plot(results, out_dir: Path) -> list[Path]:
-    """Every recorded signal over time, one panel per component (any scenario)."""
+def signals_figure(results, units: Mapping[str, str] | None = None):
+    """Every recorded numeric signal over time, one axis per unit (`units`: signal -> unit,
+    ``1`` where unknown), the unit on the axis, the legend to the right of the data; the
+    controller's modes by name. Returns the figure (None: nothing recorded)."""
     plt = _pyplot()
-    names = [n for n in results.dtype.names if n != "time"]
-    components = sorted({n.split(".")[0] for n in names})
-    if not components:
-        return []
-    fig, axes = plt.subplots(len(components), 1, figsize=(9, 2.6 * len(components)),
+    units = dict(units or {})
+    names = [n for n in results.dtype.names
+             if n != "time" and results.dtype[n].kind in "biuf"]
+    groups: dict[str, list[str]] = {}
+    for name in names:
+        groups.setdefault(units.get(name) or "1", []).append(name)
+    if not groups:
+        return None
+    fig, axes = plt.subplots(len(groups), 1, figsize=(11, 1.2 + 1.9 * len(groups)),
                              sharex=True, squeeze=False)
-    for ax, component in zip(axes[:, 0], components):
-        for name in names:
-            if name.startswith(component + "."):
-                ax.plot(results["time"], results[name].astype(float), label=name.split(".", 1)[1])
-        ax.set(ylabel=component)
-        ax.legend(fontsize="x-small", ncol=4)
+    t = results["time"]
+    for ax, (unit, members) in zip(axes[:, 0], groups.items()):
+        for name in members:
+            values = results[name].astype(float)
+            if results.dtype[name].kind == "f":
+                ax.plot(t, values, lw=1.0, label=name)
+            else:                                     # registers, counts, flags, modes
+                ax.step(t, values, where="post", lw=1.0, label=name)
+        if unit == "mode":
+            ax.set_yticks(range(len(MODE_NAMES)), MODE_NAMES, fontsize="x-small")
+            ax.set_ylim(-0.5, len(MODE_NAMES) - 0.5)
+        elif unit == "true/false":
+            ax.set_yticks([0, 1], ["false", "true"])
+            ax.set_ylim(-0.2, 1.2)
+        ax.set_ylabel(f"[{unit}]")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                  fontsize="x-small", frameon=False, ncol=1 if len(members) <= 8 else 2)
     axes[-1, 0].set(xlabel="t [s]")
-    return [_save(fig, out_dir / "signals.png")]
+    fig.suptitle("recorded signals, one axis per unit", y=0.995)
+    fig.tight_layout()
+    return fig
+
+
+def signals_plot(results, out_dir: Path, units: Mapping[str, str] | None = None) -> list[Path]:
+    """`signals_figure` as ``signals.png``."""
+    fig = signals_figure(results, units)
+    if fig is None:
+        return []
+    path = Path(out_dir) / "signals.png"
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    _pyplot().close(fig)
+    return [path]
 
 
 PLOTS_BY_KIND = {
@@ -166,7 +197,8 @@ PLOTS_BY_KIND = {
 
 
 def make_plots(figures: Mapping[str, object], results: np.ndarray, out_dir: Path,
-               problems: list[str] | None = None) -> list[Path]:
+               problems: list[str] | None = None,
+               units: Mapping[str, str] | None = None) -> list[Path]:
     """All plots for the scenario's figures kind, plus the all-signals plot.
 
     A plot that cannot be drawn from these results is left out and said in `problems` (the
@@ -180,6 +212,8 @@ def make_plots(figures: Mapping[str, object], results: np.ndarray, out_dir: Path
         try:
             if plot is contact_plot:
                 written += plot(results, out_dir, figures.get("point_P_m", (0.0, 0.0, 0.0)))
+            elif plot is signals_plot:
+                written += plot(results, out_dir, units)
             else:
                 written += plot(results, out_dir)
         except Exception as error:  # noqa: BLE001 - a plot is a view; the results stand

@@ -10,6 +10,7 @@ import contextlib
 import dataclasses
 import json
 import math
+import re
 import signal
 import sys
 import threading
@@ -27,10 +28,11 @@ from cosim.master.figures import check
 from cosim.master.results import write_csv, write_npy
 from cosim.master.run_report import write_run_report
 from cosim.master.scenario import Scenario, apply_overrides, load_scenario
+from cosim.master.scratch import scratch_folder
 from cosim.master.signals import make_signal
 from cosim.master.slave import FmuSlave, VariableInfo
 from cosim.master.ssd import SystemStructure, read_ssd
-from cosim.master.verdict import HEALTH_SIGNALS, health_checks, verdict
+from cosim.master.verdict import HEALTH_SIGNALS, MODE_SIGNAL, health_checks, verdict
 
 
 def base_step(steps_s: Mapping[str, float]) -> tuple[float, dict[str, int]]:
@@ -218,6 +220,23 @@ TRUTH_SIGNALS = (
     *(f"plant.obstacle_normal[{i}]" for i in range(1, 4)), "plant.obstacle_radius",
     *(f"controller.wrench_est[{i}]" for i in range(1, 4)), "controller.mode",
 )
+
+
+def signal_units(slaves: Mapping[str, FmuSlave]) -> dict[str, str]:
+    """The unit of every ``component.variable``: the declared one (Real), else the bracketed
+    last word of the description (FMI 2.0 gives Integer and Boolean no unit attribute: the
+    registers say ``[ticks]``); ``true/false`` for a Boolean, ``mode`` for the controller's
+    modes, else ``1``."""
+    units = {}
+    for name, slave in slaves.items():
+        for variable, info in slave.variables().items():
+            unit = "true/false" if info.type == "Boolean" else info.unit
+            bracket = re.search(r"\[([^\]]+)\]\s*$", info.description or "")
+            if not unit and bracket:
+                unit = bracket.group(1).split(",")[0].strip()
+            units[f"{name}.{variable}"] = unit or ("mode" if f"{name}.{variable}" == MODE_SIGNAL
+                                                   else "1")
+    return units
 
 
 def recorded_signals(scenario: Scenario, slaves: Mapping[str, FmuSlave]) -> list[str]:
@@ -539,8 +558,7 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
         ran = provenance(loaded, slaves, sets, swaps)
         with stop_on_signals() as stop:
             if hardware is not None:
-                end = (wire.start_virtual_robot(full, hardware, out.path if out else Path(
-                    tempfile.mkdtemp(prefix="rss6-wire-")), sets) if lockstep
+                end = (wire.start_virtual_robot(full, hardware, out.path if out else scratch_folder("rss6-wire-"), sets) if lockstep
                     else wire.ServoEnd(hardware))
             try:
                 report = execution.run(stop_tick, algorithm, realtime=loaded.realtime,
@@ -559,13 +577,13 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
             if end is not None:
                 summary["hardware"] = wire.describe(end, servo_end_report)
             summary.update(ran)
-            return _finish(full, summary, report, out, stop, sets, swaps)
+            return _finish(full, summary, report, out, stop, sets, swaps, signal_units(slaves))
     except InitializationError:
         if out is not None:
             out.discard()
         raise
     except SimulationError as error:
-        target = out.path if out is not None else Path(tempfile.mkdtemp(prefix="rss6-failed-"))
+        target = out.path if out is not None else scratch_folder("rss6-failed-")
         path = _write_results(error.results, target)
         failed = error.with_results_path(path)
         (target / "summary.json").write_text(json.dumps(
@@ -583,7 +601,7 @@ def run_scenario(scenario: str | Path, out_dir: Path | None = None,
 
 def _finish(scenario: Scenario, summary: dict, report: RunReport, out: OutputFolder | None,
             stop: StopRequest, sets: Mapping[str, str] | None,
-            swaps: Mapping[str, Path] | None) -> dict:
+            swaps: Mapping[str, Path] | None, units: Mapping[str, str]) -> dict:
     """Write a run's results, plots, `summary` and report (an interrupted run's too: what it
     computed); a stop requested while this writes marks the summary interrupted at the run's
     end."""
@@ -592,7 +610,7 @@ def _finish(scenario: Scenario, summary: dict, report: RunReport, out: OutputFol
         from cosim.master.plots import make_plots
         problems: list[str] = []
         summary["plots"] = [str(p) for p in make_plots(scenario.figures, report.results,
-                                                      out.path, problems)]
+                                                      out.path, problems, units)]
         if problems:
             summary.setdefault("warnings", []).extend(problems)
     marked = _mark_interrupted(summary, report, stop)

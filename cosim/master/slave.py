@@ -38,6 +38,8 @@ class VariableInfo:
         ``input``, ``output``, ``parameter``, ``local``, ...
     unit : str or None
         Declared unit (Real only).
+    description : str or None
+        The variable's description (a register's unit is its bracketed last word).
     value_reference : int
         FMI value reference (mock slaves number their variables).
     """
@@ -47,6 +49,7 @@ class VariableInfo:
     causality: str
     unit: str | None = None
     value_reference: int = 0
+    description: str | None = None
 
 
 class VariableGroup:
@@ -223,7 +226,7 @@ class FmuSlave(Slave):
             v.name: VariableInfo(v.name, _TYPE_NAMES.get(v.type, v.type),
                                  v.causality, v.unit if v.unit is not None else
                                  (v.declaredType.unit if v.declaredType is not None else None),
-                                 v.valueReference)
+                                 v.valueReference, v.description)
             for v in self.model_description.modelVariables}
         self.log: collections.deque[str] = collections.deque(maxlen=log_lines)
         self._unzip_dir: str | None = None
