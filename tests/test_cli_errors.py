@@ -17,7 +17,7 @@ import pytest
 
 from cosim.master.paths import REFERENCE_DIR, SCENARIO_DIR
 from rss6.cli import main
-from rss6.paths import FMU_BUILD_DIR
+from cosim.master.paths import FMU_BUILD_DIR
 
 SHORT = ["--set", "scenario.stop_time_s=0.01"]
 REFERENCE = REFERENCE_DIR / "collision.csv"

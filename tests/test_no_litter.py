@@ -5,7 +5,7 @@ import os
 import subprocess
 import sys
 
-from rss6.paths import REPO_ROOT
+from cosim.master.paths import REPO_ROOT
 
 FAILING_RUN = """
 import sys

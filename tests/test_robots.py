@@ -9,7 +9,7 @@ import pytest
 from cosim.master.paths import SCENARIO_DIR
 from cosim.master.results import read_results
 from rss6.cli import main
-from rss6.paths import REPO_ROOT
+from cosim.master.paths import REPO_ROOT
 
 HOLD = SCENARIO_DIR / "wrench_static.toml"     # pose held, monitor off; the load starts at 0.5 s
 NOMINAL_KG = 0.35
