@@ -325,11 +325,16 @@ def _option_problem(name: str, value, annotation: str) -> str | None:
         return None
     if "str" in annotation and isinstance(value, str):
         return None
-    if "list" in annotation and isinstance(value, list) and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
-            for v in value):
+    if "list" in annotation and isinstance(value, list) and _finite_numbers(value):
         return None
     return f"must be {annotation.replace(' | None', '')}, got {value!r}"
+
+
+def _finite_numbers(items: list) -> bool:
+    """Every leaf of a (nested) list a finite number or a string."""
+    return all(_finite_numbers(v) if isinstance(v, list) else isinstance(v, str) or
+               isinstance(v, (int, float)) and not isinstance(v, bool) and bool(np.isfinite(v))
+               for v in items)
 
 
 def figures_problem(options: Mapping[str, object]) -> tuple[str, str] | None:
