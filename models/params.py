@@ -244,7 +244,10 @@ def _check_relations(flat: Mapping[str, Any]) -> None:
     ixx, iyy, izz, ixy, ixz, iyz = flat["inertia.platform.inertia"]
     tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
     eigenvalues = np.linalg.eigvalsh(tensor)
-    if eigenvalues[0] <= 0.0 or eigenvalues[2] > eigenvalues[0] + eigenvalues[1] + 1e-12:
+    # A flat plate (the nominal platform) sits on the triangle inequality's edge, so the
+    # edge is judged to a millionth: rounding of a fitted or rewritten tensor is not a
+    # physical violation.
+    if eigenvalues[0] <= 0.0 or eigenvalues[2] > (eigenvalues[0] + eigenvalues[1]) * (1.0 + 1e-6):
         raise ParameterError(
             "inertia.platform.inertia: not a physical inertia tensor (positive definite, "
             f"triangle inequality), principal moments {eigenvalues.tolist()}")
